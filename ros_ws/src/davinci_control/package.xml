@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>davinci_control</name>
+  <version>0.1.0</version>
+  <description>Decentralized PD and computed-torque controllers for the da Vinci Xi arm, as pure laws and rclpy nodes.</description>
+  <maintainer email="maintainers@davinci-sim.org">da Vinci simulator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>davinci_dynamics</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

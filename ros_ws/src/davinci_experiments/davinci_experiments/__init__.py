@@ -1,0 +1,1 @@
+"""davinci_experiments package."""

@@ -1,0 +1,30 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>davinci_experiments</name>
+  <version>0.1.0</version>
+  <description>Recorder, offline closed loop, bag analysis and study runner for the da Vinci Xi simulator.</description>
+  <maintainer email="maintainers@davinci-sim.org">da Vinci simulator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>davinci_dynamics</exec_depend>
+  <exec_depend>davinci_control</exec_depend>
+  <exec_depend>davinci_trajectory</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- rosbags has no rosdep key: it is installed with pip (requirements.txt) -->
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""davinci_trajectory package."""
