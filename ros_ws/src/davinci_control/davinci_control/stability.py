@@ -199,9 +199,11 @@ def margin_warning(margins, label='', min_phase_margin_deg=DEFAULT_MIN_PHASE_MAR
     where = f'{label}: ' if label else ''
     setting = f'T = {margins.period_s * 1e3:g} ms, {margins.delay_steps} step delay'
     if not margins.stable:
+        pm = ('no gain crossover below Nyquist' if math.isnan(margins.phase_margin_deg)
+              else f'phase margin {margins.phase_margin_deg:.1f} deg')
         return (f'{where}closed loop UNSTABLE at {setting} (pole radius '
-                f'{margins.pole_radius:.4f} >= 1, phase margin '
-                f'{margins.phase_margin_deg:.1f} deg); lower natural_frequency_hz or the period')
+                f'{margins.pole_radius:.4f} >= 1, {pm}); lower natural_frequency_hz or the '
+                'period')
     if math.isnan(margins.phase_margin_deg):
         return f'{where}no gain crossover below Nyquist at {setting}'
     if margins.phase_margin_deg < min_phase_margin_deg:
