@@ -2,14 +2,13 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from davinci_control import laws
 from davinci_control.controllers import (ComputedTorqueController, ControllerConfig,
-                                         PdController, inertia_min, parse_config)
+                                         inertia_min, parse_config, PdController)
 from davinci_dynamics import dynamics
 from davinci_dynamics.model import load_model
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module', params=['default', 'seed'])

@@ -6,6 +6,12 @@ import signal
 import subprocess
 import time
 
+from davinci_control import laws
+from davinci_control.computed_torque_node import ComputedTorqueNode
+from davinci_control.pd_controller_node import PdControllerNode
+from davinci_dynamics import dynamics
+from davinci_dynamics import ros_interfaces as ri
+from davinci_dynamics.model import load_model
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
@@ -14,13 +20,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
-
-from davinci_control import laws
-from davinci_control.computed_torque_node import ComputedTorqueNode
-from davinci_control.pd_controller_node import PdControllerNode
-from davinci_dynamics import dynamics
-from davinci_dynamics import ros_interfaces as ri
-from davinci_dynamics.model import load_model
 
 DOMAIN_ID = 83
 SUBPROCESS_DOMAIN_ID = 84
@@ -229,3 +228,14 @@ def test_exit_zero_on_signal(name, sig):
     assert proc.returncode == 0, text
     assert 'Traceback' not in text
     assert 'phase margin' in text    # the start-up report was logged
+
+
+def test_bad_configuration_exits_2_without_traceback():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(SUBPROCESS_DOMAIN_ID),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    for args in (['-p', 'model:=no_such_preset'], ['-p', 'natural_frequency_hz:=[1.0, 2.0]']):
+        proc = subprocess.run([_executable('pd_controller_node'), '--ros-args'] + args,
+                              env=env, capture_output=True, text=True, timeout=30.0)
+        text = proc.stdout + proc.stderr
+        assert proc.returncode == 2, text
+        assert 'cannot start' in text and 'Traceback' not in text

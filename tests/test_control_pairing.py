@@ -1,8 +1,7 @@
 """Lockstep and real-time pairing of joint states with references by stamp."""
 
-import pytest
-
 from davinci_control.pairing import LatestReferencePairer, LockstepPairer, make_pairer
+import pytest
 
 MS = 1_000_000
 

@@ -2,10 +2,9 @@
 
 import math
 
+from davinci_control import stability as st
 import numpy as np
 import pytest
-
-from davinci_control import stability as st
 
 
 def test_continuous_reference_values():

@@ -12,9 +12,8 @@ from dataclasses import dataclass
 import itertools
 import math
 
-import numpy as np
-
 from davinci_dynamics import dynamics
+import numpy as np
 
 from . import laws, stability
 

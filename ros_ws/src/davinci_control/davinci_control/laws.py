@@ -1,6 +1,6 @@
 """Control laws of the seed's §3 and §4: decentralized PD and computed torque.
 
-Pure, stateless functions on numpy arrays (no rclpy).  Joint order and units follow the
+Pure, stateless functions on numpy arrays (no ROS imports).  Joint order and units follow the
 model: q = (yaw rad, pitch rad, insertion m), qd in rad/s and m/s, tau in N m and N.
 Gains are per joint (3,); a scalar broadcasts to every joint.
 
@@ -14,9 +14,8 @@ Computed torque (seed eqs. 33, 37, 41 and 42), with an estimate (B^, n^) of the 
 
 import math
 
-import numpy as np
-
 from davinci_dynamics import dynamics
+import numpy as np
 
 
 def natural_frequency_rad_s(natural_frequency_hz):

@@ -1,4 +1,4 @@
-"""Pair joint states with references by stamp (pure bookkeeping, no rclpy).
+"""Pair joint states with references by stamp (pure bookkeeping, no ROS imports).
 
 Stamps are integer nanoseconds (docs/interfaces.md).  Two policies, one interface:
 

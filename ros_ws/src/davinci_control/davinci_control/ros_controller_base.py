@@ -8,11 +8,14 @@ its extra parameters and the controller class.
 """
 
 import math
+import signal
+import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from davinci_dynamics import ros_interfaces as ri
 from davinci_dynamics.model import load_model
+from davinci_dynamics.ros_node_runner import run_node
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -44,6 +47,7 @@ COMMON_PARAMETERS = {
                              'publish diagnostics every this much simulation time, s', False),
 }
 REJECT_LOG_PERIOD_S = 2.0
+EXIT_CONFIG_ERROR = 2
 
 
 class ControllerNodeBase(Node):
@@ -56,10 +60,15 @@ class ControllerNodeBase(Node):
     def __init__(self, **kwargs):
         """Read parameters, build the controller, log its report, create the interfaces."""
         super().__init__(self.NODE_NAME, **kwargs)
-        self.cfg = self._read_config()
-        self.model = load_model(self.cfg.model)
+        try:
+            self.cfg = self._read_config()
+            self.model = load_model(self.cfg.model)
+            self.controller = self.CONTROLLER(self.model, self.cfg)
+        except ValueError as exc:   # ModelError is a ValueError; so are parameter errors
+            self.get_logger().error(f'cannot start: {exc}')
+            self.destroy_node()
+            raise SystemExit(EXIT_CONFIG_ERROR) from None
         self.joint_names = tuple(self.model.joint_names)
-        self.controller = self.CONTROLLER(self.model, self.cfg)
         self.pairer = pairing.make_pairer(self.cfg.mode)
         self.rejected = {'joint_names': 0, 'malformed': 0, 'not_finite': 0,
                          'effort_not_finite': 0}
@@ -205,8 +214,11 @@ class ControllerNodeBase(Node):
         status.name = f'{self.get_name()}: {self.controller.kind} controller'
         status.hardware_id = self.model.name
         bad = sum(self.rejected.values())
-        if any(not m.stable for ms in self.controller.margins.values() for m in ms):
-            status.level, status.message = DiagnosticStatus.WARN, 'a loop is unstable'
+        unstable = [f'{label} {name}' for label, ms in self.controller.margins.items()
+                    for name, m in zip(self.joint_names, ms) if not m.stable]
+        if unstable:
+            status.level = DiagnosticStatus.WARN
+            status.message = 'linear analysis: unstable loop ' + ', '.join(unstable)
         elif bad:
             status.level, status.message = DiagnosticStatus.WARN, f'{bad} inputs rejected'
         elif self.warnings:
@@ -216,6 +228,19 @@ class ControllerNodeBase(Node):
         status.values = [KeyValue(key=k, value=v) for k, v in self.diagnostic_values()]
         msg.status = [status]
         self.pub_diag.publish(msg)
+
+
+def main_for(node_class):
+    """Return a console-script main() running node_class; SIGINT and SIGTERM exit 0.
+
+    rclpy installs no signal handlers for a non-default context (run_node makes one), so
+    SIGTERM would kill the process with no clean-up: here it raises KeyboardInterrupt like
+    SIGINT, which run_node turns into a clean shutdown.
+    """
+    def main(args=None):
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+        sys.exit(run_node(node_class, args if args is not None else sys.argv))
+    return main
 
 
 def _fmt(values):

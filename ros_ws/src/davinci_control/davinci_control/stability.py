@@ -1,4 +1,4 @@
-"""Discrete-time stability margins of one joint's sampled PD loop (pure, no rclpy).
+"""Discrete-time stability margins of one joint's sampled PD loop (pure, no ROS imports).
 
 Each joint is treated as the double integrator B q'' = u behind a zero-order hold of
 period T: with x_k = (q_k, qd_k),

@@ -4,8 +4,6 @@ Every rejection has a short machine-readable reason (counted on diagnostics) and
 human-readable message (logged, throttled, by the plant node).
 """
 
-import math
-
 import numpy as np
 
 REASONS = ('wrong_length', 'not_finite', 'joint_names', 'stale_stamp', 'future_stamp',
@@ -59,8 +57,3 @@ def check_command(names, effort, stamp_ns, expected_ns, joint_names, sanity_boun
         raise CommandError('beyond_sanity_bound', f'effort {tau.tolist()} exceeds the sanity '
                            f'bound {bound.tolist()}')
     return tau
-
-
-def default_sanity_bound(tau_max, factor=100.0, unbounded=1e7):
-    """Return the per-joint sanity bound: factor * tau_max, or `unbounded` where infinite."""
-    return np.array([factor * t if math.isfinite(t) else unbounded for t in tau_max])

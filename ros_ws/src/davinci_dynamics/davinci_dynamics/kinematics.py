@@ -4,11 +4,17 @@ Standard DH, T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), with the parallelogr
 constraints of the seed's Table 4: the DH joint values are affine in q, and the DH joint
 rates are G qd with the constant coupling G (5, 3) of the model.  Everything is computed
 in the base frame.  The forward (velocity and acceleration) pass of the Newton-Euler
-recursion lives here too, batched over several motions at one configuration, so that the
-dynamics and the Jacobian derivative share one implementation.
+recursion lives here too, so that the dynamics and the Jacobian derivative share one
+implementation.
+
+The chain has five links and three joints: numpy's per-call overhead would dominate such
+tiny arrays, so the hot paths (_chain, _forward) run on Python floats, with the model's
+constants converted once per model (_constants) and the DH rotations applied through their
+fixed structure.  The public functions return numpy arrays as before.
 """
 
 import math
+import weakref
 
 import numpy as np
 
@@ -16,6 +22,7 @@ import numpy as np
 _I1 = np.array([1, 2, 0])
 _I2 = np.array([2, 0, 1])
 _EZ = np.array([0.0, 0.0, 1.0])
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class UnreachableError(ValueError):
@@ -37,24 +44,101 @@ def dh_joint_values(model, q):
     return theta, d
 
 
+class _Constants:
+    """The model's constant data (model.dh) as Python floats and tuples, built once per model.
+
+    rows: per DH row (G row (3,), revolute, theta0, d0, a, cos alpha, sin alpha);
+    G_rows (5 x 3) and G_cols (3 x 5) of the coupling; revolute (5,); masses (5,);
+    coms (5 x 3) in the link frames; inertias (5 x 6): (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) about
+    the COM, link axes.
+    """
+
+    __slots__ = ('rows', 'G_rows', 'G_cols', 'revolute', 'masses', 'coms', 'inertias')
+
+    def __init__(self, model):
+        dh = model.dh
+        self.G_rows = tuple(tuple(row) for row in dh['G'].tolist())
+        self.G_cols = tuple(zip(*self.G_rows))
+        self.revolute = tuple(bool(r) for r in dh['revolute'])
+        self.rows = tuple(zip(self.G_rows, self.revolute, dh['theta0'].tolist(),
+                              dh['d0'].tolist(), dh['a'].tolist(), dh['cos_alpha'].tolist(),
+                              dh['sin_alpha'].tolist()))
+        self.masses = tuple(dh['masses'].tolist())
+        self.coms = tuple(tuple(c) for c in dh['coms'].tolist())
+        self.inertias = tuple((i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2])
+                              for i in dh['inertias'].tolist())
+
+
+_CONSTANTS = {}   # id(model) -> (weak reference to the model, _Constants)
+
+
+def _constants(model):
+    """Return the _Constants of model, cached while the model lives (models are frozen)."""
+    key = id(model)
+    entry = _CONSTANTS.get(key)
+    if entry is not None and entry[0]() is model:
+        return entry[1]
+    consts = _Constants(model)
+
+    def forget(ref, key=key):
+        if _CONSTANTS.get(key, (None,))[0] is ref:
+            del _CONSTANTS[key]
+
+    _CONSTANTS[key] = (weakref.ref(model, forget), consts)
+    return consts
+
+
+def _floats(x):
+    """Return the entries of a (3,) array or sequence as a list of Python floats."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _chain(model, q):
+    """Return (consts, axes, origins, joints) of the DH chain at q (3,), in Python floats.
+
+    axes[i] = (x, y, z): the base-frame axes of DH frame i + 1 (the columns of R_0,i+1);
+    origins[i]: origin o_i, i = 0..5; joints[i] = (revolute, z_i, o_i+1 - o_i): the axis of
+    DH joint i + 1 and the vector to the next origin, as _forward reads them.  Each frame
+    follows from the previous one through the fixed structure of Rz(theta) Rx(alpha):
+    x = ct X + st Y, y' = ct Y - st X, y = ca y' + sa Z, z = ca Z - sa y', and
+    o = O + a x + d Z, with (X, Y, Z, O) the previous frame.
+    """
+    consts = _constants(model)
+    q0, q1, q2 = _floats(q)
+    Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    Ox = Oy = Oz = 0.0
+    axes = []
+    origins = [_ZERO3]
+    joints = []
+    for (g0, g1, g2), rev, theta0, d0, a, ca, sa in consts.rows:
+        x = g0 * q0 + g1 * q1 + g2 * q2
+        if rev:
+            theta, d = theta0 + x, d0
+        else:
+            theta, d = theta0, d0 + x
+        ct, st = math.cos(theta), math.sin(theta)
+        xx, xy, xz = ct * Xx + st * Yx, ct * Xy + st * Yy, ct * Xz + st * Yz
+        px, py, pz = ct * Yx - st * Xx, ct * Yy - st * Xy, ct * Yz - st * Xz
+        rx, ry, rz = a * xx + d * Zx, a * xy + d * Zy, a * xz + d * Zz
+        joints.append((rev, (Zx, Zy, Zz), (rx, ry, rz)))
+        Ox, Oy, Oz = Ox + rx, Oy + ry, Oz + rz
+        origins.append((Ox, Oy, Oz))
+        Xx, Xy, Xz = xx, xy, xz
+        Yx, Yy, Yz, Zx, Zy, Zz = (ca * px + sa * Zx, ca * py + sa * Zy, ca * pz + sa * Zz,
+                                  ca * Zx - sa * px, ca * Zy - sa * py, ca * Zz - sa * pz)
+        axes.append(((Xx, Xy, Xz), (Yx, Yy, Yz), (Zx, Zy, Zz)))
+    return consts, axes, origins, joints
+
+
+def _rotation(frame):
+    """Return the rows of the rotation matrix whose columns are the axes (x, y, z)."""
+    return tuple(zip(*frame))
+
+
 def frames(model, q):
     """Return (R (5, 3, 3), o (6, 3)): DH frame rotations 1..5 and origins 0..5, base frame."""
-    dh = model.dh
-    theta, d = dh_joint_values(model, q)
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa, a = dh['cos_alpha'], dh['sin_alpha'], dh['a']
-    rot = np.empty((5, 3, 3))
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = ct, -st * ca, st * sa
-    rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = st, ct * ca, -ct * sa
-    rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = 0.0, sa, ca
-    trans = np.stack((a * ct, a * st, d), axis=1)
-    R = np.empty((5, 3, 3))
-    o = np.zeros((6, 3))
-    R_prev = np.eye(3)
-    for i in range(5):
-        o[i + 1] = o[i] + R_prev @ trans[i]
-        R_prev = R[i] = R_prev @ rot[i]
-    return R, o
+    _, axes, origins, _ = _chain(model, q)
+    return np.array(axes).transpose(0, 2, 1).copy(), np.array(origins)
 
 
 def link_transforms(model, q):
@@ -77,29 +161,101 @@ def joint_axes(R):
 
 def tip_position(model, q):
     """Return the tool-tip position (3,) in m: the origin of DH frame 5."""
-    return frames(model, q)[1][5]
+    return np.array(_chain(model, q)[2][5])
 
 
 def tip_pose(model, q):
     """Return (p (3,) m, R (3, 3)) of the tool-tip frame (DH frame 5) in the base frame."""
-    R, o = frames(model, q)
-    return o[5].copy(), R[4].copy()
+    _, axes, origins, _ = _chain(model, q)
+    return np.array(origins[5]), np.array(_rotation(axes[4]))
 
 
 def tip_jacobian(model, q):
-    """Return the geometric tip Jacobian J (3, 3) with p_dot = J qd, built from the DH chain."""
-    R, o = frames(model, q)
-    z = joint_axes(R)
-    rev = model.dh['revolute']
-    cols = np.where(rev[:, None], cross(z, o[5] - o[:5]), z)   # (5, 3) DH-joint columns
-    return cols.T @ model.dh['G']
+    """Return the geometric tip Jacobian J (3, 3) with p_dot = J qd, built from the DH chain.
+
+    DH joint i moves the tip by z_{i-1} x (o_5 - o_{i-1}) per unit rate when revolute and by
+    z_{i-1} when prismatic; the DH rates are G qd.
+    """
+    consts, _, origins, joints = _chain(model, q)
+    px, py, pz = origins[5]
+    cols = []
+    for (rev, (zx, zy, zz), _), (ox, oy, oz) in zip(joints, origins):
+        if rev:
+            dx, dy, dz = px - ox, py - oy, pz - oz
+            cols.append((zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx))
+        else:
+            cols.append((zx, zy, zz))
+    return _project_columns(cols, consts.G_cols)
 
 
 def angular_jacobian(model, q):
     """Return J_omega (3, 3) with the tip's angular velocity omega = J_omega qd."""
-    R, _ = frames(model, q)
-    z = joint_axes(R) * model.dh['revolute'][:, None]
-    return z.T @ model.dh['G']
+    consts, _, _, joints = _chain(model, q)
+    cols = [z if rev else _ZERO3 for rev, z, _ in joints]
+    return _project_columns(cols, consts.G_cols)
+
+
+def _project_columns(cols, G_cols):
+    """Return the (3, 3) array sum_i cols[i] G[i, :]: DH-joint columns onto actuated ones."""
+    return np.array([[sum(c[r] * g for c, g in zip(cols, gcol)) for gcol in G_cols]
+                     for r in range(3)])
+
+
+def _forward(joints, thd, thdd, base_acc, start=0):
+    """Run the Newton-Euler forward recursion for one motion (seed eqs. 7-9), base frame.
+
+    joints: from _chain; thd, thdd (5,): DH joint rates and accelerations; base_acc (3,):
+    linear acceleration of the base (minus gravity to include gravity).  Links before
+    `start` must be at rest (zero base_acc and zero joint motion up to there): they are
+    skipped.  Return [(omega, omega_dot, acc)] of links start+1..5 (3-tuples), with
+    omega_i = omega_{i-1} + thd_i z_{i-1} and
+    omega_dot_i = omega_dot_{i-1} + thdd_i z_{i-1} + omega_{i-1} x thd_i z_{i-1} (revolute;
+    unchanged across a prismatic joint), and for r_i = o_i - o_{i-1}
+    acc_i = acc_{i-1} + omega_dot_i x r_i + omega_i x (omega_i x r_i)
+    (+ thdd_i z_{i-1} + 2 thd_i omega_i x z_{i-1} across a prismatic joint).
+    When every rate is zero (the columns of the mass matrix) the velocity products vanish
+    and are not formed.
+    """
+    moving = any(thd)
+    wx = wy = wz = ex = ey = ez = 0.0
+    ax, ay, az = base_acc
+    out = []
+    for i in range(start, 5):
+        rev, (zx, zy, zz), (rx, ry, rz) = joints[i]
+        s, sdd = thd[i], thdd[i]
+        if rev:
+            if moving:
+                ex, ey, ez = (ex + sdd * zx + s * (wy * zz - wz * zy),
+                              ey + sdd * zy + s * (wz * zx - wx * zz),
+                              ez + sdd * zz + s * (wx * zy - wy * zx))
+                wx, wy, wz = wx + s * zx, wy + s * zy, wz + s * zz
+            else:
+                ex, ey, ez = ex + sdd * zx, ey + sdd * zy, ez + sdd * zz
+        ax += ey * rz - ez * ry
+        ay += ez * rx - ex * rz
+        az += ex * ry - ey * rx
+        if moving:
+            ux, uy, uz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+            ax += wy * uz - wz * uy
+            ay += wz * ux - wx * uz
+            az += wx * uy - wy * ux
+        if not rev:
+            ax += sdd * zx
+            ay += sdd * zy
+            az += sdd * zz
+            if moving:
+                s2 = 2.0 * s
+                ax += s2 * (wy * zz - wz * zy)
+                ay += s2 * (wz * zx - wx * zz)
+                az += s2 * (wx * zy - wy * zx)
+        out.append(((wx, wy, wz), (ex, ey, ez), (ax, ay, az)))
+    return out
+
+
+def _dh_rates(G_rows, qd):
+    """Return the five DH joint rates G qd for actuated qd (3,) (Python floats)."""
+    q0, q1, q2 = qd
+    return [g0 * q0 + g1 * q1 + g2 * q2 for g0, g1, g2 in G_rows]
 
 
 def forward_pass(model, R, o, qd, qdd, base_acc):
@@ -110,31 +266,23 @@ def forward_pass(model, R, o, qd, qdd, base_acc):
     include gravity).  Return (omega, omega_dot, acc) each (k, 5, 3): angular velocity,
     angular acceleration of links 1..5 and linear acceleration of origins o_1..o_5.
     """
-    dh = model.dh
-    G, rev = dh['G'], dh['revolute']
-    thd = qd @ G.T                              # (k, 5) DH joint rates
-    thdd = qdd @ G.T
-    z = joint_axes(R)                           # (5, 3)
-    zrev = z * rev[:, None]
-    w_inc = thd[:, :, None] * zrev              # (k, 5, 3)
-    omega = np.cumsum(w_inc, axis=1)
-    omega_prev = np.zeros_like(omega)
-    omega_prev[:, 1:] = omega[:, :-1]
-    omega_dot = np.cumsum(thdd[:, :, None] * zrev + cross(omega_prev, w_inc), axis=1)
-    r = o[1:] - o[:-1]                          # (5, 3) o_{i-1} -> o_i
-    pris = (~rev)[:, None]
-    a_inc = (cross(omega_dot, r) + cross(omega, cross(omega, r))
-             + pris * (thdd[:, :, None] * z + 2.0 * thd[:, :, None] * cross(omega, z)))
-    acc = base_acc[:, None, :] + np.cumsum(a_inc, axis=1)
-    return omega, omega_dot, acc
+    consts = _constants(model)
+    o = np.asarray(o, dtype=float)
+    joints = list(zip(consts.revolute, joint_axes(np.asarray(R, dtype=float)).tolist(),
+                      (o[1:] - o[:-1]).tolist()))
+    states = [_forward(joints, _dh_rates(consts.G_rows, v), _dh_rates(consts.G_rows, a), g)
+              for v, a, g in zip(np.asarray(qd, dtype=float).reshape(-1, 3).tolist(),
+                                 np.asarray(qdd, dtype=float).reshape(-1, 3).tolist(),
+                                 np.asarray(base_acc, dtype=float).reshape(-1, 3).tolist())]
+    out = np.array(states).reshape(-1, 5, 3, 3)   # (k, link, quantity, xyz)
+    return out[:, :, 0].copy(), out[:, :, 1].copy(), out[:, :, 2].copy()
 
 
 def tip_jacobian_dot_qd(model, q, qd):
     """Return J_dot qd (3,) in m/s^2: the tip acceleration at zero qdd and zero gravity."""
-    R, o = frames(model, q)
-    qd = np.asarray(qd, dtype=float).reshape(1, 3)
-    zero = np.zeros((1, 3))
-    return forward_pass(model, R, o, qd, zero, zero)[2][0, 4].copy()
+    consts, _, _, joints = _chain(model, q)
+    thd = _dh_rates(consts.G_rows, _floats(qd))
+    return np.array(_forward(joints, thd, [0.0] * 5, _ZERO3)[-1][2])
 
 
 def manipulability(model, q):

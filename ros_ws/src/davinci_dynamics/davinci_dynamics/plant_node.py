@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from . import ros_interfaces as ri
-from .command_check import CommandError, REASONS, check_command, default_sanity_bound
+from .command_check import CommandError, REASONS, check_command
 from .kinematics import tip_pose
 from .model import load_model
 from .plant import Plant, PlantConfig
@@ -46,8 +46,8 @@ PARAMETERS = {
     'measurement_seed': (2, 'seed of the measurement noise'),
     'hard_stops': (True, 'treat joint position limits as inelastic hard stops'),
     'saturate': (True, 'saturate efforts at the model effort limits'),
-    'effort_sanity_factor': (100.0, 'reject commands above this factor times the effort '
-                                    'limit (1e7 where unbounded)'),
+    'effort_sanity_bound': (1e6, 'reject commands above this magnitude (N m, N): a bug, '
+                                 'not a control action; saturation handles the rest'),
     'lockstep_timeout_s': (2.0, 'lockstep: wall time to wait for an answer, s'),
     'startup_timeout_s': (60.0, 'wall time to wait for peers and the first answer, s'),
     'startup_retry_s': (0.5, 'republish the t = 0 state this often until the first answer'),
@@ -68,7 +68,7 @@ class PlantNodeConfig:
     mode: str
     plant: PlantConfig
     duration_s: float
-    effort_sanity_factor: float
+    effort_sanity_bound: float
     lockstep_timeout_s: float
     startup_timeout_s: float
     startup_retry_s: float
@@ -111,14 +111,15 @@ class PlantNode(Node):
         self.plant = Plant(self.model, self.cfg.plant)
         self.period_ns = self.cfg.plant.period_ns
         self.end_k = int(round(self.cfg.duration_s * 1e9 / self.period_ns))
-        self.sanity_bound = default_sanity_bound(self.model.tau_max,
-                                                 self.cfg.effort_sanity_factor)
+        self.sanity_bound = np.full(3, float(self.cfg.effort_sanity_bound))
         self.lockstep = self.cfg.mode == 'lockstep'
         self.done = False
         self.exit_code = 0
         self.started = False
         self.rejected = dict.fromkeys(REASONS, 0)
         self.answers = 0
+        self.duplicates = 0
+        self._answered = None
         self.overruns = 0
         self.brake_events = 0
         self.status = (DiagnosticStatus.OK, 'waiting for peers')
@@ -196,8 +197,13 @@ class PlantNode(Node):
         if not self.started or self.done:
             return
         expected = self.plant.t_ns
+        stamp = ri.stamp_to_ns(msg.header.stamp)
+        if self.lockstep and stamp == expected - self.period_ns and stamp == self._answered:
+            # the controller answered a republished start-up state twice: benign, not a fault
+            self.duplicates += 1
+            return
         try:
-            tau = check_command(msg.name, msg.effort, ri.stamp_to_ns(msg.header.stamp),
+            tau = check_command(msg.name, msg.effort, stamp,
                                 expected, self.model.joint_names, self.sanity_bound,
                                 lockstep=self.lockstep,
                                 max_age_ns=int(self.cfg.command_timeout_s * 1e9))
@@ -212,6 +218,7 @@ class PlantNode(Node):
                 self.get_logger().info('valid commands again: brakes released')
             return
         self._first_answer = True
+        self._answered = stamp
         self._advance(tau)
 
     def _advance(self, tau):
@@ -270,6 +277,7 @@ class PlantNode(Node):
         level, message = self.status
         values = {'mode': self.cfg.mode, 't_s': f'{self.plant.t_ns * 1e-9:.9f}',
                   'steps': str(self.plant.k), 'answers': str(self.answers),
+                  'duplicate_answers': str(self.duplicates),
                   'braked': str(self.plant.braked), 'overruns': str(self.overruns),
                   'brake_events': str(self.brake_events),
                   'saturation_count': ','.join(str(int(c)) for c in self.plant.saturation_count),

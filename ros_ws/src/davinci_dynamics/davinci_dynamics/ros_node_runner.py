@@ -6,6 +6,7 @@ is destroyed without a traceback.  A node may set `done = True` and `exit_code` 
 process by itself (the plant does at the end of its run).
 """
 
+import signal
 import sys
 import time
 
@@ -58,7 +59,12 @@ def run_node(node_class, args=None):
 
 
 def main_for(node_class):
-    """Return a console-script main() that runs node_class and exits with its code."""
+    """Return a console-script main() that runs node_class and exits with its code.
+
+    rclpy installs no signal handlers for a non-default context, so SIGTERM is made to
+    raise KeyboardInterrupt like SIGINT: both end in the same clean shutdown.
+    """
     def main(args=None):
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
         sys.exit(run_node(node_class, args if args is not None else sys.argv))
     return main

@@ -231,8 +231,9 @@ class SegmentedBagWriter:
     """Write a rosbag2 bag as closed storage files of ``roll_period_ns`` simulated time each.
 
     Use ``open()``, ``add_topic()``, ``write()`` (cheap: one storage record), ``close()``.
-    Closing a segment (summary, file move, metadata.yaml) runs on one background thread
-    so that the caller's write path never waits for it; ``close()`` waits for all of them.
+    Closing an MCAP segment (summary, file move, metadata.yaml) runs on one background
+    thread so that the caller's write path does not wait for it; ``close()`` waits for all
+    of them.  sqlite3 segments (connections bound to their thread) close inline.
     Not thread safe: call ``add_topic``/``write``/``close`` from one thread.
     """
 
@@ -256,8 +257,9 @@ class SegmentedBagWriter:
         self._segment_index = -1
         self._segment_end = -1
         self._conns = []
+        # sqlite3 connections are bound to their thread: sqlite3 segments close inline.
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix='bag-segment') \
-            if background else None
+            if background and storage == 'mcap' else None
         self._pending = []
         self._lock = threading.Lock()
         self._error = None
@@ -396,6 +398,22 @@ class SegmentedBagWriter:
         with self._lock:
             write_metadata(self.path, bag_metadata(self.storage, self.files, self.topics,
                                                    self.custom_data))
+
+    def abandon(self):
+        """Stop without closing the current segment, leaving what a SIGKILL would leave.
+
+        Pending segment closes finish; the current segment's bytes already handed to its
+        file are flushed to the OS and the file stays in its staging directory, as after
+        a kill.  For crash tests and benchmarks of recovery.
+        """
+        self._closed = True
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+        storage = self._writer.storage if self._writer is not None else None
+        bio = getattr(storage, 'bio', None)
+        if bio is not None:
+            bio.flush()
+        self._writer = None
 
     def __enter__(self):
         """Open the bag."""

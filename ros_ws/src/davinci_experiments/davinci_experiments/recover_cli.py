@@ -22,6 +22,7 @@ from pathlib import Path
 import re
 import shutil
 import sqlite3
+import struct
 import sys
 
 from rosbags.rosbag2 import Writer
@@ -99,7 +100,8 @@ def salvage_mcap(source, target):
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     messages.append(record)
-        except (McapError, EOFError, ValueError, KeyError, IndexError, OSError):
+        except (McapError, EOFError, struct.error, ValueError, KeyError, IndexError,
+                OSError, UnicodeDecodeError):
             pass  # truncated or corrupt from here on: keep what was complete
     messages = [m for m in messages if m.channel_id in channels
                 and channels[m.channel_id].schema_id in schemas]
@@ -203,13 +205,13 @@ def recover_bag(bag, log=print):
             if target.exists():
                 log(f'{staged}: {target.name} exists already; leaving the staged copy')
                 continue
-            if _readable(staged):
+            if suffix == '.mcap' and _readable(staged):
                 staged.replace(target)
                 log(f'{target.name}: complete segment moved into the bag')
             elif suffix == '.mcap':
                 n = salvage_mcap(staged, target)
                 log(f'{target.name}: salvaged {n} messages from a truncated segment')
-            else:
+            else:  # opened read-write so that SQLite rolls back a hot journal first
                 n = salvage_sqlite3(staged, target)
                 log(f'{target.name}: {n} committed messages'
                     + ('' if n else ' (uncommitted segment dropped)'))

@@ -99,7 +99,8 @@ def node_parameters(spec):
                  substeps=int(spec.substeps), duration_s=float(duration), q0=q0,
                  torque_noise_power=[float(spec.torque_noise_power)] * 3,
                  torque_noise_seed=int(spec.torque_noise_seed),
-                 min_state_subscribers=2 if spec.record else 1)
+                 min_state_subscribers=2 if spec.record else 1,
+                 min_clock_subscribers=2 if spec.record else 1)
     controller = {'model': spec.preset, 'natural_frequency_hz': [spec.natural_frequency_hz] * 3,
                   'damping_ratio': [spec.damping_ratio] * 3,
                   'control_period_s': spec.control_period_s, 'mode': spec.mode}

@@ -124,7 +124,7 @@ class SubPath:
 
     @property
     def length(self):
-        """Return the arc length (m)."""
+        """Return the arc length in m."""
         return self.s_end - self.s_start
 
     @property
@@ -176,7 +176,7 @@ class SuturePath:
 
     @property
     def length(self):
-        """Return the total arc length (m): L + 3 pi rho + 2 sqrt(L^2 + 4 rho^2)."""
+        """Return the total arc length in m: L + 3 pi rho + 2 sqrt(L^2 + 4 rho^2)."""
         return self._starts[-1]
 
     @property
@@ -261,7 +261,7 @@ class PlacedPath:
 
     @property
     def length(self):
-        """Return the total arc length (m)."""
+        """Return the total arc length in m."""
         return self.path.length
 
     def derivatives(self, s):

@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from .path import CORNER_ANGLE_RAD, PathError, PlacedPath, SuturePath
-from .time_law import make_time_law, TIME_LAWS, time_at, TimeLawError
+from .time_law import make_time_law, time_at, TIME_LAWS, TimeLawError
 
 KINDS = ('suture', 'step')
 PATH_PRESETS = ('default', 'seed')

@@ -20,6 +20,7 @@ from nav_msgs.msg import Path as PathMsg
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -59,18 +60,27 @@ class NodeSettings:
     path_samples: int
 
 
+def _float(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'parameter {name}: must be a number, got {value!r}')
+    return float(value)
+
+
 def reference_config_from_parameters(values):
     """Return (ReferenceConfig, path_samples) from a dict of parameter values."""
     path_samples = int(values['path_samples'])
     if path_samples < 2:
-        raise ValueError(f'path_samples: must be >= 2, got {path_samples}')
+        raise ValueError(f'parameter path_samples: must be >= 2, got {path_samples}')
+    target = values['step_target']
+    if isinstance(target, (str, bytes)) or not hasattr(target, '__len__'):
+        raise ValueError(f'parameter step_target: must be a list of 3 numbers, got {target!r}')
     config = ReferenceConfig.from_dict({
         'kind': values['kind'], 'path_preset': values['path_preset'],
         'path_file': values['path_file'], 'time_law': values['time_law'],
-        't_f': float(values['t_f_s']),
-        'step_target': [float(x) for x in values['step_target']],
-        'min_insertion_m': float(values['min_insertion_m']),
-        'min_cos_pitch': float(values['min_cos_pitch']),
+        't_f': _float('t_f_s', values['t_f_s']),
+        'step_target': [_float('step_target', x) for x in target],
+        'min_insertion_m': _float('min_insertion_m', values['min_insertion_m']),
+        'min_cos_pitch': _float('min_cos_pitch', values['min_cos_pitch']),
         'preflight_samples': int(values['preflight_samples'])})
     return config, path_samples
 
@@ -116,7 +126,7 @@ class TrajectoryNode(Node):
             self.report = preflight(self.reference, config.min_insertion_m,
                                     config.min_cos_pitch, config.preflight_samples,
                                     config.check_velocity)
-        except ValueError:
+        except (ValueError, ParameterException):
             self.destroy_node()
             raise
         self.get_logger().info(f'{self.reference.describe()}; model {self.model.name!r}')
@@ -135,9 +145,12 @@ class TrajectoryNode(Node):
 
     def _read_parameters(self):
         for name, (default, ptype, text) in PARAMETERS.items():
-            self.declare_parameter(name, default,
-                                   ParameterDescriptor(name=name, type=ptype, description=text,
-                                                       read_only=True))
+            # Numbers accept integers too (t_f_s:=10): typed here, validated in the config.
+            numeric = ptype in (_D, _DA)
+            descriptor = ParameterDescriptor(
+                name=name, description=text, read_only=True, dynamic_typing=numeric,
+                type=ParameterType.PARAMETER_NOT_SET if numeric else ptype)
+            self.declare_parameter(name, default, descriptor)
         values = {name: self.get_parameter(name).value for name in PARAMETERS}
         config, path_samples = reference_config_from_parameters(values)
         return NodeSettings(model=str(values['model']), reference=config,
@@ -186,7 +199,7 @@ def main(args=None):
     try:
         try:
             node = TrajectoryNode()
-        except ValueError as exc:
+        except (ValueError, ParameterException) as exc:
             rclpy.logging.get_logger('trajectory_node').error(
                 f'refusing to start: {exc}')
             code = EXIT_REFUSED

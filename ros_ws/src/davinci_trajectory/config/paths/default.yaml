@@ -13,7 +13,7 @@
 # * p_alpha centres the path on the instrument axis at 14 cm: base x in
 #   [-0.140, -0.132] m, y in [-8, 8] mm, z in [-15, 15] mm.  Hence, over the whole path,
 #   insertion 0.132-0.141 m (0.13 m from the remote-centre singularity, 0.10 m below the
-#   upper limit), |yaw| <= 0.061 rad and |pitch| <= 0.114 rad (cos pitch >= 0.99):
+#   upper limit), |yaw| <= 0.061 rad and |pitch| <= 0.113 rad (cos pitch >= 0.99):
 #   far from every joint limit and from both singularities (checked by the pre-flight).
 name: default
 L: 0.01            # m
