@@ -78,10 +78,23 @@ start davinci_dynamics plant_node
 echo "run_sim: domain $domain, nodes ${!pids[*]}, output $out"
 
 set +e
+# Wait for the plant; if another node dies first, stop the run at once and name it.
+failed=()
+while kill -0 "${pids[plant_node]}" 2>/dev/null; do
+  for n in "${!pids[@]}"; do
+    [ "$n" = plant_node ] && continue
+    if ! kill -0 "${pids[$n]}" 2>/dev/null; then
+      wait "${pids[$n]}"; rc=$?
+      failed+=("$n (exit $rc before the plant finished)")
+      unset "pids[$n]"
+      kill -INT "${pids[plant_node]}" 2>/dev/null
+    fi
+  done
+  sleep 0.2
+done
 wait "${pids[plant_node]}"; plant_rc=$?
 # Give the last messages a moment, then stop the others (the recorder last).
 sleep 0.3
-failed=()
 [ "$plant_rc" -eq 0 ] || failed+=("plant_node (exit $plant_rc)")
 for n in trajectory_node "$controller_node" recorder_node; do
   [ -n "${pids[$n]:-}" ] || continue

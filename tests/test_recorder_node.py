@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
 import yaml
@@ -78,7 +78,7 @@ def _record(ctx, bag, namespace='', steps=STEPS, extra=None, overrides=()):
         for k in range(steps):
             for topic, msg in graph.step_messages(k):
                 graph.pubs[topic].publish(msg)
-                published.setdefault(topic, []).append(serialize_message(msg))
+                published.setdefault(topic, []).append(msg)
                 total += 1
             if extra is not None and k % 100 == 7:
                 # unstamped: stamped with the latest /clock the recorder holds
@@ -128,9 +128,11 @@ def test_recorder_records_every_topic_with_sim_stamps(ros_env, tmp_path):
     step_stamps = [k * 1_000_000 for k in range(STEPS)]
     for topic in ('/clock', '/arm1/joint_states', '/arm1/reference', '/arm1/tip_pose'):
         assert [t for t, _ in data[topic]] == step_stamps, topic
-    # the payload is rclpy's CDR, byte for byte
-    assert [p for _, p in data['/arm1/joint_states']] == published['joint_states']
-    assert [p for _, p in data['/arm1/reference']] == published['reference']
+    # the payload is the published message (raw CDR as received, decoded by rclpy)
+    for topic in ('joint_states', 'reference', 'tip_pose', 'diagnostics'):
+        recorded = data['/arm1/' + topic]
+        kind = type(published[topic][0])
+        assert [deserialize_message(p, kind) for _, p in recorded] == published[topic]
     assert [t for t, _ in data['/arm1/extra']] == published['extra']
     assert custom['run_name'] == 'inproc'
     assert custom['controller'] == 'pd'

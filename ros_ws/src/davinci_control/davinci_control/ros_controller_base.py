@@ -238,6 +238,8 @@ def main_for(node_class):
     SIGINT, which run_node turns into a clean shutdown.
     """
     def main(args=None):
+        # A shell starts background jobs with SIGINT ignored; install both explicitly.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.default_int_handler)
         sys.exit(run_node(node_class, args if args is not None else sys.argv))
     return main

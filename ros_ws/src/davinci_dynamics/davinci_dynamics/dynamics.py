@@ -6,15 +6,137 @@ five joint torques are projected onto the three actuated joints with G^T (virtua
 The recursion is batched: k motions at one configuration go through it together, so
 B (unit qdd columns, zero qd, zero gravity, seed eq. 15), n = C qd + g and inverse dynamics
 are specialised calls of the same function, and forward dynamics costs one call and one
-3x3 solve.
+3x3 Cholesky solve.
+
+The recursion (_recursion) is the seed's eqs. 7-13 with every vector in the base frame
+(each equation multiplied by R_0i), so that a link's inertia is rotated once per
+configuration rather than once per motion.  For link i = 1..5, with z_{i-1} the axis of
+DH joint i, r_i = o_i - o_{i-1}, c_i = R_0i r_i,Ci the COM offset, p_Ci = o_i + c_i and
+I_i = R_0i I_i^i R_0i^T:
+
+* eqs. 7-9, forward (kinematics._forward): angular velocity omega_i, angular acceleration
+  omega_dot_i and acceleration a_i of the origin o_i, from the base (a_0 = -gravity);
+* eq. 10: a_Ci = a_i + omega_dot_i x c_i + omega_i x (omega_i x c_i);
+* eq. 11: f_i = m_i a_Ci + f_{i+1}, i.e. f_i = sum_{j >= i} F_j with F_j = m_j a_Cj;
+* eq. 12: the moment about o_{i-1}, mu_i = M_i - o_{i-1} x f_i, where
+  M_i = sum_{j >= i} (N_j + p_Cj x F_j) is the moment about the base origin and
+  N_j = I_j omega_dot_j + omega_j x (I_j omega_j);
+* eq. 13: tau_i = z_{i-1} . mu_i = z_{i-1} . M_i - f_i . (z_{i-1} x o_{i-1}) (revolute),
+  tau_i = z_{i-1} . f_i (prismatic).
+
+Two exact specialisations keep the batch cheap: a motion with zero rates (the columns of
+B, gravity) forms no velocity product, since omega = 0 makes them vanish; and a motion
+with zero gravity whose first s DH joints neither move nor accelerate (the unit qdd of
+pitch starts at DH joint 2, that of insertion at DH joint 5) leaves links 1..s at rest
+with no inertial force, so its recursion starts at link s + 1 (the backward pass still
+gives the torque of every joint).  The chain is so small that numpy's per-call overhead
+would dominate: the recursion runs on Python floats, with the model's constants converted
+once per model (kinematics._constants); the public functions take and return numpy arrays.
 """
 
 from dataclasses import dataclass
 import itertools
+import math
 
 import numpy as np
 
-from .kinematics import cross, forward_pass, frames, joint_axes
+from .kinematics import _chain, _constants, _dh_rates, _floats, _forward, _ZERO3
+
+_ZERO5 = (0.0,) * 5
+
+
+def _configuration(model, q):
+    """Return (consts, joints, bodies): what the recursion needs at configuration q (3,).
+
+    joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I, lever), with
+    c = R_0i r_i,Ci, p_C = o_i + c, I (6,) = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
+    R_0i I_i^i R_0i^T about the COM and lever = z_{i-1} x o_{i-1}, all in the base frame.
+    """
+    consts, axes, origins, joints = _chain(model, q)
+    bodies = []
+    for ((ux, uy, uz), (vx, vy, vz), (wx, wy, wz)), (ox, oy, oz), (qx, qy, qz), joint, \
+            m, (c0, c1, c2), (a, b, c, d, e, f) in zip(
+                axes, origins, origins[1:], joints, consts.masses, consts.coms,
+                consts.inertias):
+        zx, zy, zz = joint[1]
+        cx, cy, cz = (c0 * ux + c1 * vx + c2 * wx, c0 * uy + c1 * vy + c2 * wy,
+                      c0 * uz + c1 * vz + c2 * wz)
+        # columns k0, k1, k2 of R I, then R I R^T = k0 u^T + k1 v^T + k2 w^T (symmetric)
+        k0x, k0y, k0z = a * ux + b * vx + c * wx, a * uy + b * vy + c * wy, a * uz + b * vz + c * wz
+        k1x, k1y, k1z = b * ux + d * vx + e * wx, b * uy + d * vy + e * wy, b * uz + d * vz + e * wz
+        k2x, k2y, k2z = c * ux + e * vx + f * wx, c * uy + e * vy + f * wy, c * uz + e * vz + f * wz
+        inertia = (k0x * ux + k1x * vx + k2x * wx, k0x * uy + k1x * vy + k2x * wy,
+                   k0x * uz + k1x * vz + k2x * wz, k0y * uy + k1y * vy + k2y * wy,
+                   k0y * uz + k1y * vz + k2y * wz, k0z * uz + k1z * vz + k2z * wz)
+        bodies.append((m, (cx, cy, cz), (qx + cx, qy + cy, qz + cz), inertia,
+                       (zy * oz - zz * oy, zz * ox - zx * oz, zx * oy - zy * ox)))
+    return consts, joints, bodies
+
+
+def _recursion(consts, joints, bodies, motions):
+    """Run the Newton-Euler recursion (seed eqs. 7-13) for motions at one configuration.
+
+    consts, joints, bodies: from _configuration; motions: (thd (5,), thdd (5,), a_0 (3,))
+    with the DH joint rates and accelerations and the base acceleration (minus gravity).
+    Return the actuated torques G^T tau_dh, one list (3,) per motion.
+    """
+    out = []
+    for thd, thdd, base_acc in motions:
+        start = 0
+        if not any(base_acc):
+            while start < 5 and not (thd[start] or thdd[start]):
+                start += 1
+        moving = any(thd)
+        wrenches = []   # (F, M) of each moving link: force, moment about the base origin
+        for (w, (ex, ey, ez), (ax, ay, az)), (m, (cx, cy, cz), (px, py, pz), inertia, _) in zip(
+                _forward(joints, thd, thdd, base_acc, start), bodies[start:]):
+            ixx, ixy, ixz, iyy, iyz, izz = inertia
+            gx, gy, gz = ax + ey * cz - ez * cy, ay + ez * cx - ex * cz, az + ex * cy - ey * cx
+            nx = ixx * ex + ixy * ey + ixz * ez
+            ny = ixy * ex + iyy * ey + iyz * ez
+            nz = ixz * ex + iyz * ey + izz * ez
+            if moving:
+                wx, wy, wz = w
+                ux, uy, uz = wy * cz - wz * cy, wz * cx - wx * cz, wx * cy - wy * cx
+                gx += wy * uz - wz * uy
+                gy += wz * ux - wx * uz
+                gz += wx * uy - wy * ux
+                hx = ixx * wx + ixy * wy + ixz * wz
+                hy = ixy * wx + iyy * wy + iyz * wz
+                hz = ixz * wx + iyz * wy + izz * wz
+                nx += wy * hz - wz * hy
+                ny += wz * hx - wx * hz
+                nz += wx * hy - wy * hx
+            fx, fy, fz = m * gx, m * gy, m * gz
+            wrenches.append((fx, fy, fz, nx + py * fz - pz * fy, ny + pz * fx - px * fz,
+                             nz + px * fy - py * fx))
+        fx = fy = fz = mx = my = mz = 0.0
+        tau = [0.0] * 5
+        for i in range(4, -1, -1):
+            if i >= start:
+                Fx, Fy, Fz, Mx, My, Mz = wrenches[i - start]
+                fx, fy, fz, mx, my, mz = fx + Fx, fy + Fy, fz + Fz, mx + Mx, my + My, mz + Mz
+            rev, (zx, zy, zz), _ = joints[i]
+            if rev:
+                lx, ly, lz = bodies[i][4]
+                tau[i] = mx * zx + my * zy + mz * zz - (fx * lx + fy * ly + fz * lz)
+            else:
+                tau[i] = fx * zx + fy * zy + fz * zz
+        t0, t1, t2, t3, t4 = tau
+        out.append([g0 * t0 + g1 * t1 + g2 * t2 + g3 * t3 + g4 * t4
+                    for g0, g1, g2, g3, g4 in consts.G_cols])
+    return out
+
+
+def _motion(consts, qd, qdd, gravity):
+    """Return the recursion's motion for actuated qd, qdd (3,) and gravity (3,) (floats)."""
+    return (_dh_rates(consts.G_rows, qd), _dh_rates(consts.G_rows, qdd),
+            (-gravity[0], -gravity[1], -gravity[2]))
+
+
+def _unit_columns(consts):
+    """Return the motions of B's columns: unit actuated qdd, zero qd, zero gravity."""
+    return [(_ZERO5, col, _ZERO3) for col in consts.G_cols]
 
 
 def newton_euler(model, q, qd, qdd, gravity):
@@ -24,109 +146,115 @@ def newton_euler(model, q, qd, qdd, gravity):
     vector per motion in m/s^2 (zeros to leave it out).  Each row of the result is
     G^T tau_dh, with tau_dh the torques/forces of the five DH joints.
     """
-    dh = model.dh
-    R, o = frames(model, q)
-    omega, omega_dot, acc = forward_pass(model, R, o, qd, qdd, -gravity)
-    z = joint_axes(R)
-    c = np.einsum('ijk,ik->ij', R, dh['coms'])            # COM offsets in the base frame (5, 3)
-    inertia = R @ dh['inertias'] @ R.transpose(0, 2, 1)   # about the COM, base axes (5, 3, 3)
-    acc_c = acc + cross(omega_dot, c) + cross(omega, cross(omega, c))
-    force = dh['masses'][:, None] * acc_c                  # (k, 5, 3) m_i a_ci
-    moment = (inertia @ omega_dot[..., None])[..., 0] + cross(
-        omega, (inertia @ omega[..., None])[..., 0])       # (k, 5, 3) about the COM
-    # Backward recursion as suffix sums: f_i = sum_{j>=i} F_j, and the moment about o_{i-1}
-    # mu_i = sum_{j>=i} (N_j + p_cj x F_j) - o_{i-1} x f_i.
-    p_c = o[1:] + c
-    f = np.cumsum(force[:, ::-1], axis=1)[:, ::-1]
-    mu = np.cumsum((moment + cross(p_c, force))[:, ::-1], axis=1)[:, ::-1] - cross(o[:-1], f)
-    tau_dh = np.where(dh['revolute'], np.sum(mu * z, axis=2), np.sum(f * z, axis=2))
-    return tau_dh @ dh['G']
-
-
-def _rows(x):
-    return np.asarray(x, dtype=float).reshape(1, 3)
+    consts, joints, bodies = _configuration(model, q)
+    rows = np.broadcast_arrays(*(np.asarray(x, dtype=float).reshape(-1, 3)
+                                 for x in (qd, qdd, gravity)))
+    motions = [_motion(consts, v, a, g) for v, a, g in zip(*(r.tolist() for r in rows))]
+    return np.array(_recursion(consts, joints, bodies, motions)).reshape(-1, 3)
 
 
 def inverse_dynamics(model, q, qd, qdd):
     """Return tau (3,) in N m, N m, N that produces qdd (3,) at state (q, qd), with gravity."""
-    g = model.gravity.reshape(1, 3)
-    return newton_euler(model, q, _rows(qd), _rows(qdd), g)[0]
+    consts, joints, bodies = _configuration(model, q)
+    motion = _motion(consts, _floats(qd), _floats(qdd), consts.gravity)
+    return np.array(_recursion(consts, joints, bodies, [motion])[0])
 
 
 def mass_matrix(model, q):
     """Return B(q) (3, 3): columns of Newton-Euler with unit qdd, zero qd, zero gravity."""
-    zero = np.zeros((3, 3))
-    return newton_euler(model, q, zero, np.eye(3), zero).T
+    consts, joints, bodies = _configuration(model, q)
+    return np.array(_recursion(consts, joints, bodies, _unit_columns(consts))).T
 
 
 def velocity_torques(model, q, qd):
     """Return C(q, qd) qd (3,): Newton-Euler with the rates, zero qdd and zero gravity."""
-    zero = np.zeros((1, 3))
-    return newton_euler(model, q, _rows(qd), zero, zero)[0]
+    consts, joints, bodies = _configuration(model, q)
+    motion = _motion(consts, _floats(qd), _ZERO3, _ZERO3)
+    return np.array(_recursion(consts, joints, bodies, [motion])[0])
 
 
 def gravity_torques(model, q):
     """Return g(q) (3,): Newton-Euler at rest with gravity only."""
-    zero = np.zeros((1, 3))
-    return newton_euler(model, q, zero, zero, model.gravity.reshape(1, 3))[0]
+    consts, joints, bodies = _configuration(model, q)
+    motion = _motion(consts, _ZERO3, _ZERO3, consts.gravity)
+    return np.array(_recursion(consts, joints, bodies, [motion])[0])
 
 
 def nonlinear_torques(model, q, qd):
     """Return n(q, qd) = C(q, qd) qd + g(q) (3,): Newton-Euler at zero qdd."""
-    return newton_euler(model, q, _rows(qd), np.zeros((1, 3)), model.gravity.reshape(1, 3))[0]
+    consts, joints, bodies = _configuration(model, q)
+    motion = _motion(consts, _floats(qd), _ZERO3, consts.gravity)
+    return np.array(_recursion(consts, joints, bodies, [motion])[0])
 
 
-_FD_QD = np.zeros((4, 3))
-_FD_QDD = np.vstack((np.zeros((1, 3)), np.eye(3)))
+def _bias_and_columns(model, q, qd):
+    """Return (n, b0, b1, b2): n (3,) and the columns of B (3,) from one batched call."""
+    consts, joints, bodies = _configuration(model, q)
+    motions = [_motion(consts, _floats(qd), _ZERO3, consts.gravity)] + _unit_columns(consts)
+    return _recursion(consts, joints, bodies, motions)
 
 
 def mass_matrix_and_bias(model, q, qd):
     """Return (B (3, 3), n (3,)) from one batched Newton-Euler call."""
-    qd_rows = _FD_QD.copy()
-    qd_rows[0] = qd
-    grav = np.zeros((4, 3))
-    grav[0] = model.gravity
-    tau = newton_euler(model, q, qd_rows, _FD_QDD, grav)
-    return tau[1:].T, tau[0]
+    n, *columns = _bias_and_columns(model, q, qd)
+    return np.array(columns).T, np.array(n)
 
 
 def forward_dynamics(model, q, qd, tau):
     """Return qdd (3,) solving B(q) qdd = tau - n(q, qd); tau (3,) in N m, N m, N."""
-    B, n = mass_matrix_and_bias(model, q, qd)
-    return solve_spd3(B, np.asarray(tau, dtype=float) - n)
+    (n0, n1, n2), (b00, b10, b20), (_, b11, b21), (_, _, b22) = _bias_and_columns(model, q, qd)
+    t0, t1, t2 = _floats(tau)
+    return np.array(_cholesky_solve3(b00, b10, b11, b20, b21, b22, t0 - n0, t1 - n1, t2 - n2))
 
 
 def solve_spd3(B, rhs):
-    """Solve B x = rhs for a symmetric positive definite 3x3 B by Cholesky (no inverse)."""
-    b00, b10, b11 = B[0, 0], B[1, 0], B[1, 1]
-    b20, b21, b22 = B[2, 0], B[2, 1], B[2, 2]
-    l00 = b00 ** 0.5
+    """Solve B x = rhs for a symmetric positive definite 3x3 B by Cholesky (no inverse).
+
+    Only the lower triangle of B is read; a B that is not positive definite gives nan.
+    """
+    (b00, _, _), (b10, b11, _), (b20, b21, b22) = np.asarray(B, dtype=float).tolist()
+    return np.array(_cholesky_solve3(b00, b10, b11, b20, b21, b22, *_floats(rhs)))
+
+
+def _pivot(x):
+    """Return sqrt(x) for a Cholesky pivot x > 0, nan otherwise (numpy's float semantics)."""
+    return math.sqrt(x) if x > 0.0 else math.nan
+
+
+def _cholesky_solve3(b00, b10, b11, b20, b21, b22, r0, r1, r2):
+    """Return x (3,) solving B x = r with B = L L^T (lower triangle b_ij given): L y = r, L^T x = y."""
+    l00 = _pivot(b00)
     l10 = b10 / l00
     l20 = b20 / l00
-    l11 = (b11 - l10 * l10) ** 0.5
+    l11 = _pivot(b11 - l10 * l10)
     l21 = (b21 - l20 * l10) / l11
-    l22 = (b22 - l20 * l20 - l21 * l21) ** 0.5
-    y0 = rhs[0] / l00
-    y1 = (rhs[1] - l10 * y0) / l11
-    y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22
+    l22 = _pivot(b22 - l20 * l20 - l21 * l21)
+    y0 = r0 / l00
+    y1 = (r1 - l10 * y0) / l11
+    y2 = (r2 - l20 * y0 - l21 * y1) / l22
     x2 = y2 / l22
     x1 = (y1 - l21 * x2) / l11
     x0 = (y0 - l10 * x1 - l20 * x2) / l00
-    return np.array([x0, x1, x2])
+    return x0, x1, x2
 
 
 def kinetic_energy(model, q, qd):
     """Return the kinetic energy 0.5 qd^T B(q) qd in J."""
-    qd = np.asarray(qd, dtype=float)
-    return 0.5 * float(qd @ mass_matrix(model, q) @ qd)
+    v = _floats(qd)
+    consts, joints, bodies = _configuration(model, q)
+    columns = _recursion(consts, joints, bodies, _unit_columns(consts))
+    return 0.5 * sum(vr * sum(b[r] * vc for b, vc in zip(columns, v)) for r, vr in enumerate(v))
 
 
 def potential_energy(model, q):
     """Return the gravitational potential energy -sum m_i g . p_ci in J (zero at the base)."""
-    dh = model.dh
-    R, o = frames(model, q)
-    p_c = o[1:] + np.einsum('ijk,ik->ij', R, dh['coms'])
-    return -float(np.sum(dh['masses'] * (p_c @ model.gravity)))
+    consts, axes, origins, _ = _chain(model, q)
+    g0, g1, g2 = consts.gravity
+    total = 0.0
+    for (u, v, w), o, m, (c0, c1, c2) in zip(axes, origins[1:], consts.masses, consts.coms):
+        total += m * sum(g * (o[r] + c0 * u[r] + c1 * v[r] + c2 * w[r])
+                         for r, g in enumerate((g0, g1, g2)))
+    return -total
 
 
 @dataclass(frozen=True)

@@ -45,15 +45,17 @@ def dh_joint_values(model, q):
 
 
 class _Constants:
-    """The model's constant data (model.dh) as Python floats and tuples, built once per model.
+    """The model's constant data (model.dh, gravity) as Python floats, built once per model.
 
     rows: per DH row (G row (3,), revolute, theta0, d0, a, cos alpha, sin alpha);
-    G_rows (5 x 3) and G_cols (3 x 5) of the coupling; revolute (5,); masses (5,);
+    G_rows (5 x 3) and G_cols (3 x 5) of the coupling; revolute (5,); gravity (3,) in
+    m/s^2; masses (5,);
     coms (5 x 3) in the link frames; inertias (5 x 6): (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) about
     the COM, link axes.
     """
 
-    __slots__ = ('rows', 'G_rows', 'G_cols', 'revolute', 'masses', 'coms', 'inertias')
+    __slots__ = ('rows', 'G_rows', 'G_cols', 'revolute', 'gravity', 'masses', 'coms',
+                 'inertias')
 
     def __init__(self, model):
         dh = model.dh
@@ -63,6 +65,7 @@ class _Constants:
         self.rows = tuple(zip(self.G_rows, self.revolute, dh['theta0'].tolist(),
                               dh['d0'].tolist(), dh['a'].tolist(), dh['cos_alpha'].tolist(),
                               dh['sin_alpha'].tolist()))
+        self.gravity = tuple(np.asarray(model.gravity, dtype=float).tolist())
         self.masses = tuple(dh['masses'].tolist())
         self.coms = tuple(tuple(c) for c in dh['coms'].tolist())
         self.inertias = tuple((i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2])

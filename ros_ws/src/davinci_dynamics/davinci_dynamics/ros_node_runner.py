@@ -65,6 +65,8 @@ def main_for(node_class):
     raise KeyboardInterrupt like SIGINT: both end in the same clean shutdown.
     """
     def main(args=None):
+        # A shell starts background jobs with SIGINT ignored; install both explicitly.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.default_int_handler)
         sys.exit(run_node(node_class, args if args is not None else sys.argv))
     return main

@@ -39,9 +39,9 @@ def step_segment(t, y, r, min_tail_fraction=0.2, min_amplitude=1e-6):
 
     Step-like: the reference is constant from index c to the end, that tail covers at
     least ``min_tail_fraction`` of the run, the step amplitude A = r_final − y(t_c) is at
-    least ``min_amplitude``, and the reference reaches its final value by a jump
-    (c == 0, a step from the initial state, or |r[c] − r[c−1]| ≥ |A| / 2) rather than by
-    a smooth approach.
+    least ``min_amplitude``, and the reference reaches its final value by a jump rather
+    than by a smooth approach: c == 0 (a step from the initial state) or the last jump
+    |r[c] − r[c−1]| is at least half the largest distance max |r[:c] − r_final|.
     """
     t, y, r = (np.asarray(a, dtype=float) for a in (t, y, r))
     if t.size < 3:
@@ -52,7 +52,7 @@ def step_segment(t, y, r, min_tail_fraction=0.2, min_amplitude=1e-6):
     amplitude = r[-1] - y[c]
     if not abs(amplitude) >= min_amplitude:
         return None
-    if c > 0 and abs(r[c] - r[c - 1]) < 0.5 * abs(amplitude):
+    if c > 0 and abs(r[c] - r[c - 1]) < 0.5 * np.max(np.abs(r[:c] - r[c])):
         return None
     return c, float(amplitude)
 

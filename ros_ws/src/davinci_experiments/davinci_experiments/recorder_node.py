@@ -24,8 +24,10 @@ import threading
 import time
 
 import rclpy
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -72,7 +74,7 @@ PARAMETERS = (
     ('metadata_json', '', _descriptor(
         'run configuration (JSON object) stored as bag custom_data; its run_name key, if '
         'any, also becomes custom_data run_name', ParameterType.PARAMETER_STRING)),
-    ('expected_topics', [], _descriptor(
+    ('expected_topics', Parameter.Type.STRING_ARRAY, _descriptor(
         'topics that must carry messages: recorded too, reported when they have publishers, '
         'listed as custom_data missing_expected_topics if they got none',
         ParameterType.PARAMETER_STRING_ARRAY)),
@@ -184,10 +186,18 @@ class RecorderNode(Node):
         return RecorderConfig(
             output_dir=output_dir, storage=storage, topics=topics, roll_period_s=roll,
             metadata_json=get('metadata_json').value,
-            expected_topics=tuple(get('expected_topics').value or ()),
+            expected_topics=self._optional_list('expected_topics'),
             queue_depth=int(get('queue_depth').value),
             discovery_period_s=float(get('discovery_period_s').value),
             drain_timeout_s=float(get('drain_timeout_s').value))
+
+    def _optional_list(self, name):
+        """Return a string-array parameter declared without default as a tuple."""
+        try:
+            value = self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return ()
+        return tuple(t for t in (value or ()) if t)
 
     def _subscribe(self, resolved, msgtype, qos):
         try:

@@ -1,0 +1,39 @@
+"""The multi-process graph through scripts/run_sim.sh: runs, records, exits cleanly."""
+
+import json
+from pathlib import Path
+import subprocess
+
+from rosbags.highlevel import AnyReader
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_run_sim_ct_suture_multiprocess(tmp_path):
+    out = tmp_path / 'run'
+    proc = subprocess.run(
+        [str(ROOT / 'scripts' / 'run_sim.sh'), '--controller', 'ct', '--trajectory', 'suture',
+         '--tf', '0.5', '--duration', '0.5', '--out', str(out), '--domain-id', '95'],
+        capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    meta = json.loads((out / 'run.json').read_text())
+    assert meta['spec']['controller'] == 'ct'
+    for node in ('plant_node', 'computed_torque_node', 'trajectory_node', 'recorder_node'):
+        log = (out / 'logs' / f'{node}.log').read_text()
+        assert 'Traceback' not in log, log
+    with AnyReader([out / 'bag']) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts['/joint_states'] == 501
+    assert counts['/effort_command'] >= 500
+    assert counts['/reference_path'] == 1
+
+
+def test_run_sim_names_the_failed_node(tmp_path):
+    out = tmp_path / 'bad'
+    # a step target outside the default limits: the trajectory pre-flight refuses it
+    proc = subprocess.run(
+        [str(ROOT / 'scripts' / 'run_sim.sh'), '--controller', 'pd', '--trajectory', 'step',
+         '--step-target', '0', '0', '0.5', '--tf', '0.2', '--no-record', '--out', str(out),
+         '--domain-id', '96'], capture_output=True, text=True, timeout=240)
+    assert proc.returncode != 0
+    assert 'trajectory_node' in proc.stderr
