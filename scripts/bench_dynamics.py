@@ -68,18 +68,23 @@ def main(argv=None):
     Gt = G.T.copy()
     tau = dyn.inverse_dynamics(model, Q, QD, QDD)
 
+    # Pinocchio >= 3 fills the whole of data.M in crba; the upper-triangle copy the tests
+    # make is only needed by older versions, so the baseline skips it when it can.
+    M5 = pin.crba(pm, data, G @ Q)
+    full_m = bool(np.array_equal(M5, M5.T) and np.count_nonzero(np.tril(M5, -1)))
+
+    def symmetric(M5):
+        return M5 if full_m else np.triu(M5) + np.triu(M5, 1).T
+
     def pin_id():
         return Gt @ pin.rnea(pm, data, G @ Q, G @ QD, G @ QDD)
 
     def pin_mass():
-        M5 = pin.crba(pm, data, G @ Q)
-        M5 = np.triu(M5) + np.triu(M5, 1).T
-        return Gt @ M5 @ G
+        return Gt @ symmetric(pin.crba(pm, data, G @ Q)) @ G
 
     def pin_fd():
         qq = G @ Q
-        M5 = pin.crba(pm, data, qq)
-        M5 = np.triu(M5) + np.triu(M5, 1).T
+        M5 = symmetric(pin.crba(pm, data, qq))
         n = Gt @ pin.nonLinearEffects(pm, data, qq, G @ QD)
         return np.linalg.solve(Gt @ M5 @ G, tau - n)
 
@@ -99,6 +104,8 @@ def main(argv=None):
           f'pinocchio {pin.__version__}, OPENBLAS_CORETYPE='
           f'{os.environ.get("OPENBLAS_CORETYPE", "<unset>")}')
     print(f'model {model.name!r}, q = {Q.tolist()}, qd = {QD.tolist()}, qdd = {QDD.tolist()}')
+    print(f'pinocchio: G^T rnea(G q, G qd, G qdd); G^T crba G; np.linalg.solve(G^T crba G, '
+          f'tau - G^T nonLinearEffects){"" if full_m else " (crba upper triangle mirrored)"}')
     print(f'best of {args.repeat} timeit repeats, microseconds per call')
     print(f'{"":18s}{"davinci":>10s}{"pinocchio":>11s}{"ratio":>8s}')
     for name, ours, theirs in cases:

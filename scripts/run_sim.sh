@@ -18,6 +18,7 @@
 #   --step-target Q1 Q2 Q3    step reference target
 #   --storage mcap|sqlite3    bag storage (default mcap)
 #   --no-record               do not start the recorder
+#   --set NODE.PARAM=VALUE    override one node parameter (YAML value), repeatable
 #   --out DIR                 output directory (default runs/<controller>_<trajectory>_<time>)
 #   --domain-id N             ROS_DOMAIN_ID (default: a free-looking one from 100..199)
 # Exit status: 0 when every node ended cleanly, else non-zero naming the failed node(s).
@@ -30,7 +31,7 @@ i=0
 while [ $i -lt ${#args[@]} ]; do
   a="${args[$i]}"
   case "$a" in
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     --out) out="${args[$((i+1))]}"; i=$((i+2)); continue ;;
     --domain-id) domain="${args[$((i+1))]}"; i=$((i+2)); continue ;;
     --controller) controller="${args[$((i+1))]}" ;;

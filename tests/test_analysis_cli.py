@@ -22,8 +22,8 @@ PNG = b'\x89PNG\r\n\x1a\n'
 def step(t, zeta, wn):
     """Return the unit step response of a second-order system at times t (s)."""
     wd = wn * math.sqrt(1 - zeta ** 2)
-    return 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2)
-                                          * np.sin(wd * t))
+    damped = np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t)
+    return 1 - np.exp(-zeta * wn * t) * damped
 
 
 def make_bag(path, zeta, run_name=None, n=2000, tau_max=None, saturation=None, **kw):

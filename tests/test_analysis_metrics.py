@@ -13,8 +13,8 @@ import pytest
 def second_order_step(t, zeta, wn):
     """Return the unit step response of wn² / (s² + 2 ζ wn s + wn²) at times t (s)."""
     wd = wn * math.sqrt(1 - zeta ** 2)
-    return 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2)
-                                          * np.sin(wd * t))
+    damped = np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t)
+    return 1 - np.exp(-zeta * wn * t) * damped
 
 
 def exact_settling_time(zeta, wn, band=0.02, horizon=4.0, dt=1e-6):
@@ -117,9 +117,9 @@ def _run(**extra):
     q = np.stack([y, 0.5 * y, 0.1 + 0.01 * y], axis=1)
     q_d = np.stack([np.ones_like(t), 0.5 * np.ones_like(t), 0.11 * np.ones_like(t)], axis=1)
     effort = np.clip(50 * (q_d - q), -20, 20)
-    fields = dict(name='r', bag='b', joint_names=('yaw', 'pitch', 'insertion'), t=t, q=q,
-                  qd=np.gradient(q, t, axis=0), effort=effort, q_d=q_d,
-                  qd_d=np.zeros_like(q), qdd_d=np.zeros_like(q))
+    fields = {'name': 'r', 'bag': 'b', 'joint_names': ('yaw', 'pitch', 'insertion'), 't': t,
+              'q': q, 'qd': np.gradient(q, t, axis=0), 'effort': effort, 'q_d': q_d,
+              'qd_d': np.zeros_like(q), 'qdd_d': np.zeros_like(q)}
     fields.update(extra)
     return RunData(**fields)
 

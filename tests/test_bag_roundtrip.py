@@ -6,7 +6,7 @@ import shutil
 import subprocess
 
 from davinci_experiments.bag_writer import cdr_stamp_ns, jazzy_typestore, SegmentedBagWriter
-from davinci_experiments.bag_writer import STAMP_HEADER, STAMP_NONE, STAMP_TIME, stamp_kind
+from davinci_experiments.bag_writer import STAMP_HEADER, stamp_kind, STAMP_NONE, STAMP_TIME
 from davinci_experiments.bag_writer import STREAM_QOS
 from davinci_experiments.recover_cli import main as recover_main
 from davinci_experiments.recover_cli import recover_bag, RecoverError

@@ -40,46 +40,56 @@ import math
 
 import numpy as np
 
-from .kinematics import _chain, _constants, _dh_rates, _floats, _forward, _ZERO3
-
-_ZERO5 = (0.0,) * 5
+from .kinematics import _chain, _dh_rates, _floats, _forward, _ZERO3, _ZERO5
 
 
 def _configuration(model, q):
-    """Return (consts, joints, bodies): what the recursion needs at configuration q (3,).
+    """Return (consts, joints, bodies, levers): what the recursion needs at configuration q.
 
-    joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I, lever), with
-    c = R_0i r_i,Ci, p_C = o_i + c, I (6,) = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
-    R_0i I_i^i R_0i^T about the COM and lever = z_{i-1} x o_{i-1}, all in the base frame.
+    joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I), with
+    c = R_0i r_i,Ci, p_C = o_i + c and I (6,) = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
+    R_0i I_i^i R_0i^T about the COM; levers: per DH joint from the last to the first,
+    (revolute, z_{i-1}, z_{i-1} x o_{i-1}) flattened, for the torques of eq. 13.  All in the
+    base frame.
     """
     consts, axes, origins, joints = _chain(model, q)
     bodies = []
-    for ((ux, uy, uz), (vx, vy, vz), (wx, wy, wz)), (ox, oy, oz), (qx, qy, qz), joint, \
-            m, (c0, c1, c2), (a, b, c, d, e, f) in zip(
+    levers = []
+    for ((ux, uy, uz), (vx, vy, vz), (wx, wy, wz)), (ox, oy, oz), (qx, qy, qz), \
+            (rev, (zx, zy, zz), _), m, (c0, c1, c2), (a, b, c, d, e, f) in zip(
                 axes, origins, origins[1:], joints, consts.masses, consts.coms,
                 consts.inertias):
-        zx, zy, zz = joint[1]
         cx, cy, cz = (c0 * ux + c1 * vx + c2 * wx, c0 * uy + c1 * vy + c2 * wy,
                       c0 * uz + c1 * vz + c2 * wz)
         # columns k0, k1, k2 of R I, then R I R^T = k0 u^T + k1 v^T + k2 w^T (symmetric)
-        k0x, k0y, k0z = a * ux + b * vx + c * wx, a * uy + b * vy + c * wy, a * uz + b * vz + c * wz
-        k1x, k1y, k1z = b * ux + d * vx + e * wx, b * uy + d * vy + e * wy, b * uz + d * vz + e * wz
-        k2x, k2y, k2z = c * ux + e * vx + f * wx, c * uy + e * vy + f * wy, c * uz + e * vz + f * wz
-        inertia = (k0x * ux + k1x * vx + k2x * wx, k0x * uy + k1x * vy + k2x * wy,
-                   k0x * uz + k1x * vz + k2x * wz, k0y * uy + k1y * vy + k2y * wy,
-                   k0y * uz + k1y * vz + k2y * wz, k0z * uz + k1z * vz + k2z * wz)
-        bodies.append((m, (cx, cy, cz), (qx + cx, qy + cy, qz + cz), inertia,
-                       (zy * oz - zz * oy, zz * ox - zx * oz, zx * oy - zy * ox)))
-    return consts, joints, bodies
+        if b or c or e:
+            k0x, k0y, k0z = (a * ux + b * vx + c * wx, a * uy + b * vy + c * wy,
+                             a * uz + b * vz + c * wz)
+            k1x, k1y, k1z = (b * ux + d * vx + e * wx, b * uy + d * vy + e * wy,
+                             b * uz + d * vz + e * wz)
+            k2x, k2y, k2z = (c * ux + e * vx + f * wx, c * uy + e * vy + f * wy,
+                             c * uz + e * vz + f * wz)
+        else:   # principal axes: the products of inertia vanish
+            k0x, k0y, k0z = a * ux, a * uy, a * uz
+            k1x, k1y, k1z = d * vx, d * vy, d * vz
+            k2x, k2y, k2z = f * wx, f * wy, f * wz
+        bodies.append((m, (cx, cy, cz), (qx + cx, qy + cy, qz + cz), (
+            k0x * ux + k1x * vx + k2x * wx, k0x * uy + k1x * vy + k2x * wy,
+            k0x * uz + k1x * vz + k2x * wz, k0y * uy + k1y * vy + k2y * wy,
+            k0y * uz + k1y * vz + k2y * wz, k0z * uz + k1z * vz + k2z * wz)))
+        levers.append((rev, zx, zy, zz, zy * oz - zz * oy, zz * ox - zx * oz, zx * oy - zy * ox))
+    levers.reverse()
+    return consts, joints, bodies, levers
 
 
-def _recursion(consts, joints, bodies, motions):
+def _recursion(configuration, motions):
     """Run the Newton-Euler recursion (seed eqs. 7-13) for motions at one configuration.
 
-    consts, joints, bodies: from _configuration; motions: (thd (5,), thdd (5,), a_0 (3,))
-    with the DH joint rates and accelerations and the base acceleration (minus gravity).
-    Return the actuated torques G^T tau_dh, one list (3,) per motion.
+    configuration: from _configuration; motions: (thd (5,), thdd (5,), a_0 (3,)) with the
+    DH joint rates and accelerations and the base acceleration (minus gravity).  Return the
+    actuated torques G^T tau_dh, one list (3,) per motion.
     """
+    consts, joints, bodies, levers = configuration
     out = []
     for thd, thdd, base_acc in motions:
         start = 0
@@ -87,8 +97,8 @@ def _recursion(consts, joints, bodies, motions):
             while start < 5 and not (thd[start] or thdd[start]):
                 start += 1
         moving = any(thd)
-        wrenches = []   # (F, M) of each moving link: force, moment about the base origin
-        for (w, (ex, ey, ez), (ax, ay, az)), (m, (cx, cy, cz), (px, py, pz), inertia, _) in zip(
+        wrenches = []   # (F, M) of links start+1..5: force, moment about the base origin
+        for (w, (ex, ey, ez), (ax, ay, az)), (m, (cx, cy, cz), (px, py, pz), inertia) in zip(
                 _forward(joints, thd, thdd, base_acc, start), bodies[start:]):
             ixx, ixy, ixz, iyy, iyz, izz = inertia
             gx, gy, gz = ax + ey * cz - ez * cy, ay + ez * cx - ex * cz, az + ex * cy - ey * cx
@@ -110,19 +120,18 @@ def _recursion(consts, joints, bodies, motions):
             fx, fy, fz = m * gx, m * gy, m * gz
             wrenches.append((fx, fy, fz, nx + py * fz - pz * fy, ny + pz * fx - px * fz,
                              nz + px * fy - py * fx))
+        # backward, joint 5 to joint 1: suffix sums f_i, M_i and the torques (eqs. 11-13)
         fx = fy = fz = mx = my = mz = 0.0
-        tau = [0.0] * 5
-        for i in range(4, -1, -1):
-            if i >= start:
-                Fx, Fy, Fz, Mx, My, Mz = wrenches[i - start]
+        tau = []
+        for rev, zx, zy, zz, lx, ly, lz in levers:
+            if wrenches:
+                Fx, Fy, Fz, Mx, My, Mz = wrenches.pop()
                 fx, fy, fz, mx, my, mz = fx + Fx, fy + Fy, fz + Fz, mx + Mx, my + My, mz + Mz
-            rev, (zx, zy, zz), _ = joints[i]
             if rev:
-                lx, ly, lz = bodies[i][4]
-                tau[i] = mx * zx + my * zy + mz * zz - (fx * lx + fy * ly + fz * lz)
+                tau.append(mx * zx + my * zy + mz * zz - (fx * lx + fy * ly + fz * lz))
             else:
-                tau[i] = fx * zx + fy * zy + fz * zz
-        t0, t1, t2, t3, t4 = tau
+                tau.append(fx * zx + fy * zy + fz * zz)
+        t4, t3, t2, t1, t0 = tau
         out.append([g0 * t0 + g1 * t1 + g2 * t2 + g3 * t3 + g4 * t4
                     for g0, g1, g2, g3, g4 in consts.G_cols])
     return out
@@ -146,52 +155,59 @@ def newton_euler(model, q, qd, qdd, gravity):
     vector per motion in m/s^2 (zeros to leave it out).  Each row of the result is
     G^T tau_dh, with tau_dh the torques/forces of the five DH joints.
     """
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     rows = np.broadcast_arrays(*(np.asarray(x, dtype=float).reshape(-1, 3)
                                  for x in (qd, qdd, gravity)))
     motions = [_motion(consts, v, a, g) for v, a, g in zip(*(r.tolist() for r in rows))]
-    return np.array(_recursion(consts, joints, bodies, motions)).reshape(-1, 3)
+    return np.array(_recursion(config, motions)).reshape(-1, 3)
 
 
 def inverse_dynamics(model, q, qd, qdd):
     """Return tau (3,) in N m, N m, N that produces qdd (3,) at state (q, qd), with gravity."""
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     motion = _motion(consts, _floats(qd), _floats(qdd), consts.gravity)
-    return np.array(_recursion(consts, joints, bodies, [motion])[0])
+    return np.array(_recursion(config, [motion])[0])
 
 
 def mass_matrix(model, q):
     """Return B(q) (3, 3): columns of Newton-Euler with unit qdd, zero qd, zero gravity."""
-    consts, joints, bodies = _configuration(model, q)
-    return np.array(_recursion(consts, joints, bodies, _unit_columns(consts))).T
+    config = _configuration(model, q)
+    consts = config[0]
+    return np.array(_recursion(config, _unit_columns(consts))).T
 
 
 def velocity_torques(model, q, qd):
     """Return C(q, qd) qd (3,): Newton-Euler with the rates, zero qdd and zero gravity."""
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     motion = _motion(consts, _floats(qd), _ZERO3, _ZERO3)
-    return np.array(_recursion(consts, joints, bodies, [motion])[0])
+    return np.array(_recursion(config, [motion])[0])
 
 
 def gravity_torques(model, q):
     """Return g(q) (3,): Newton-Euler at rest with gravity only."""
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     motion = _motion(consts, _ZERO3, _ZERO3, consts.gravity)
-    return np.array(_recursion(consts, joints, bodies, [motion])[0])
+    return np.array(_recursion(config, [motion])[0])
 
 
 def nonlinear_torques(model, q, qd):
     """Return n(q, qd) = C(q, qd) qd + g(q) (3,): Newton-Euler at zero qdd."""
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     motion = _motion(consts, _floats(qd), _ZERO3, consts.gravity)
-    return np.array(_recursion(consts, joints, bodies, [motion])[0])
+    return np.array(_recursion(config, [motion])[0])
 
 
 def _bias_and_columns(model, q, qd):
     """Return (n, b0, b1, b2): n (3,) and the columns of B (3,) from one batched call."""
-    consts, joints, bodies = _configuration(model, q)
+    config = _configuration(model, q)
+    consts = config[0]
     motions = [_motion(consts, _floats(qd), _ZERO3, consts.gravity)] + _unit_columns(consts)
-    return _recursion(consts, joints, bodies, motions)
+    return _recursion(config, motions)
 
 
 def mass_matrix_and_bias(model, q, qd):
@@ -241,8 +257,9 @@ def _cholesky_solve3(b00, b10, b11, b20, b21, b22, r0, r1, r2):
 def kinetic_energy(model, q, qd):
     """Return the kinetic energy 0.5 qd^T B(q) qd in J."""
     v = _floats(qd)
-    consts, joints, bodies = _configuration(model, q)
-    columns = _recursion(consts, joints, bodies, _unit_columns(consts))
+    config = _configuration(model, q)
+    consts = config[0]
+    columns = _recursion(config, _unit_columns(consts))
     return 0.5 * sum(vr * sum(b[r] * vc for b, vc in zip(columns, v)) for r, vr in enumerate(v))
 
 

@@ -23,6 +23,7 @@ _I1 = np.array([1, 2, 0])
 _I2 = np.array([2, 0, 1])
 _EZ = np.array([0.0, 0.0, 1.0])
 _ZERO3 = (0.0, 0.0, 0.0)
+_ZERO5 = (0.0,) * 5
 
 
 class UnreachableError(ValueError):
@@ -258,6 +259,8 @@ def _forward(joints, thd, thdd, base_acc, start=0):
 def _dh_rates(G_rows, qd):
     """Return the five DH joint rates G qd for actuated qd (3,) (Python floats)."""
     q0, q1, q2 = qd
+    if not (q0 or q1 or q2):
+        return _ZERO5
     return [g0 * q0 + g1 * q1 + g2 * q2 for g0, g1, g2 in G_rows]
 
 
@@ -285,7 +288,7 @@ def tip_jacobian_dot_qd(model, q, qd):
     """Return J_dot qd (3,) in m/s^2: the tip acceleration at zero qdd and zero gravity."""
     consts, _, _, joints = _chain(model, q)
     thd = _dh_rates(consts.G_rows, _floats(qd))
-    return np.array(_forward(joints, thd, [0.0] * 5, _ZERO3)[-1][2])
+    return np.array(_forward(joints, thd, _ZERO5, _ZERO3)[-1][2])
 
 
 def manipulability(model, q):

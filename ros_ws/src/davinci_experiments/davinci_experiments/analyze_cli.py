@@ -34,8 +34,8 @@ def _safe_name(name):
 
 
 JOINT_COLUMNS = (
-    ('rms_position_error', 'RMS e'), ('max_position_error', 'max |e|'),
-    ('rms_velocity_error', 'RMS ė'), ('max_velocity_error', 'max |ė|'),
+    ('rms_position_error', 'RMS e'), ('max_position_error', 'max abs e'),
+    ('rms_velocity_error', 'RMS ė'), ('max_velocity_error', 'max abs ė'),
     ('overshoot_pct', 'overshoot %'), ('settling_time_s', 't_s 2 % [s]'),
     ('steady_state_error', 'e_ss'), ('peak_effort', 'peak effort'),
     ('rms_effort', 'RMS effort'))
@@ -62,7 +62,7 @@ def markdown(results):
     if len(results) > 1:
         joints = list(results[0]['joints'])
         lines += ['## Comparison', '']
-        head = ['run'] + [f'RMS e {j}' for j in joints] + [f'max |e| {j}' for j in joints] \
+        head = ['run'] + [f'RMS e {j}' for j in joints] + [f'max abs e {j}' for j in joints] \
             + ['tip RMS [m]', 'tip max [m]', 'saturation']
         lines.append('| ' + ' | '.join(head) + ' |')
         lines.append('|---' * len(head) + '|')

@@ -11,12 +11,11 @@ from dataclasses import dataclass, field
 import json
 from pathlib import Path
 
+from davinci_experiments.bag_writer import jazzy_typestore
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2.errors import ReaderError
 import yaml
-
-from davinci_experiments.bag_writer import jazzy_typestore
 
 NEEDED_TOPICS = ('joint_states', 'reference')
 OPTIONAL_TOPICS = ('effort_command', 'tip_pose', 'reference_pose', 'diagnostics')

@@ -268,7 +268,7 @@ class SegmentedBagWriter:
 
     # -- set-up -----------------------------------------------------------------------
 
-    def open(self):
+    def open(self):  # noqa: A003 (the rosbags Writer API)
         """Create the bag directory and its recording_info.json."""
         if self.path.exists():
             raise BagWriteError(f'bag {self.path} exists already; choose another output_dir')

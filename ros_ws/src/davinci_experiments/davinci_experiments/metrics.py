@@ -136,7 +136,7 @@ def effort_limits(config, n):
 
 def _parse_count(text, n):
     """Return (total, per-joint list or None) from a saturation_count diagnostic value."""
-    parts = [p for p in str(text).replace('[', ' ').replace(']', ' ').replace(',', ' ').split()]
+    parts = str(text).replace('[', ' ').replace(']', ' ').replace(',', ' ').split()
     try:
         values = [int(float(p)) for p in parts]
     except ValueError:
@@ -197,7 +197,7 @@ def run_metrics(run):
         'bag': run.bag,
         'samples': int(run.t.size),
         'duration_s': float(run.t[-1] - run.t[0]) if run.t.size else 0.0,
-        'joints': {name: m for name, m in zip(names, joints)},
+        'joints': dict(zip(names, joints)),
     }
     saturation = plant_saturation(run.diagnostics, n)
     if saturation is not None:

@@ -58,7 +58,7 @@ def velocity_errors(runs, path):
 
 
 def efforts(runs, path):
-    """Plot the applied joint efforts (N·m, N) over time."""
+    """Plot the applied effort of every joint (N·m, N) over time."""
     return _joint_figure(runs, lambda r: r.effort, 2, 'applied joint effort', path)
 
 

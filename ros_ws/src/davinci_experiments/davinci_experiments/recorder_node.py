@@ -23,6 +23,11 @@ import sys
 import threading
 import time
 
+from davinci_experiments.bag_writer import BagWriteError, cdr_stamp_ns, GRAPH_TOPIC_NAMES
+from davinci_experiments.bag_writer import graph_topic_spec, make_qos, NS_PER_S
+from davinci_experiments.bag_writer import SegmentedBagWriter, STAMP_HEADER, STAMP_NONE
+from davinci_experiments.bag_writer import stamp_kind, STAMP_TIME, STORAGE_PLUGINS
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.experimental import EventsExecutor
@@ -30,12 +35,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-
-from davinci_experiments.bag_writer import BagWriteError, cdr_stamp_ns, GRAPH_TOPIC_NAMES
-from davinci_experiments.bag_writer import graph_topic_spec, make_qos, NS_PER_S
-from davinci_experiments.bag_writer import SegmentedBagWriter, STAMP_HEADER, STAMP_NONE
-from davinci_experiments.bag_writer import STAMP_TIME, stamp_kind, STORAGE_PLUGINS
 
 NODE_NAME = 'recorder_node'
 

@@ -25,6 +25,9 @@ import sqlite3
 import struct
 import sys
 
+from davinci_experiments.bag_writer import bag_metadata, BAG_VERSION, FileRecord, INFO_FILE
+from davinci_experiments.bag_writer import jazzy_typestore, STORAGE_PLUGINS, STORAGE_SUFFIXES
+from davinci_experiments.bag_writer import TopicRecord, write_metadata
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.rosbag2.metadata import parse_qos
@@ -33,10 +36,6 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 from rosbags.typesys import get_typestore, Stores
 from rosbags.typesys.msg import get_types_from_msg
 import yaml
-
-from davinci_experiments.bag_writer import BAG_VERSION, bag_metadata, FileRecord, INFO_FILE
-from davinci_experiments.bag_writer import jazzy_typestore, STORAGE_PLUGINS, STORAGE_SUFFIXES
-from davinci_experiments.bag_writer import TopicRecord, write_metadata
 
 EXIT_OK = 0
 EXIT_FAILED = 2

@@ -23,8 +23,11 @@ STEP_TOPICS = ('/clock', 'joint_states', 'tip_pose', 'reference', 'reference_pos
 
 
 class FakeGraphPublisher(Node):
-    """Publish /clock, joint_states, tip_pose, reference, reference_pose, effort_command,
-    diagnostics and the latched reference_path as functions of the step index."""
+    """Publish the graph's topics as pure functions of the step index.
+
+    /clock, joint_states, tip_pose, reference, reference_pose, effort_command and
+    diagnostics per step; the latched reference_path once.
+    """
 
     def __init__(self, name='fake_graph', *, period_ns=1_000_000, diagnostics_every=100,
                  **kwargs):
@@ -44,7 +47,7 @@ class FakeGraphPublisher(Node):
                                                  ri.DIAGNOSTICS_QOS),
             'reference_path': self.create_publisher(Path, ri.REFERENCE_PATH, ri.LATCHED_QOS),
         }
-        self.counts = {topic: 0 for topic in self.pubs}
+        self.counts = dict.fromkeys(self.pubs, 0)
 
     @staticmethod
     def state(k):

@@ -187,14 +187,23 @@ def parse_args(argv):
     ap.add_argument('--step-target', type=float, nargs=3, default=None)
     ap.add_argument('--storage', default='mcap')
     ap.add_argument('--no-record', action='store_true')
+    ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                    help='override one node parameter (VALUE is YAML), repeatable')
     a = ap.parse_args(argv)
+    extra = {}
+    for item in a.set:
+        key, sep, value = item.partition('=')
+        node, dot, name = key.partition('.')
+        if not (sep and dot and node and name):
+            raise SystemExit(f'run_config: --set takes NODE.PARAM=VALUE, got {item!r}')
+        extra.setdefault(node, {})[name] = yaml.safe_load(value)
     spec = RunSpec(name=a.name or Path(a.out).name, controller=a.controller,
                    trajectory=a.trajectory, preset=a.preset, time_law=a.time_law, t_f_s=a.tf,
                    natural_frequency_hz=a.wn, damping_ratio=a.zeta, mode=a.mode,
                    duration_s=a.duration, control_period_s=a.period, substeps=a.substeps,
                    mass_scale=a.mass_scale, torque_noise_power=a.torque_noise,
                    torque_noise_seed=a.noise_seed, q0=a.q0, step_target=a.step_target,
-                   record=not a.no_record, storage=a.storage)
+                   record=not a.no_record, storage=a.storage, extra=extra)
     return spec, a.out
 
 

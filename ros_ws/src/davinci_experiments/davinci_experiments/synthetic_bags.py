@@ -5,10 +5,9 @@ for float64[] fields) and written with :class:`SegmentedBagWriter`, i.e. exactly
 layout the recorder produces.
 """
 
-import numpy as np
-
 from davinci_experiments.bag_writer import DIAGNOSTICS_QOS, jazzy_typestore, LATCHED_QOS
 from davinci_experiments.bag_writer import NS_PER_S, SegmentedBagWriter, STREAM_QOS
+import numpy as np
 
 JOINT_NAMES = ('yaw', 'pitch', 'insertion')
 
