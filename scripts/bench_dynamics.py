@@ -57,8 +57,8 @@ def best_us(fn, repeat, min_time):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--model', default='default', help='preset name or YAML path')
-    parser.add_argument('--repeat', type=int, default=7, help='timeit repeats (best is kept)')
-    parser.add_argument('--min-time', type=float, default=0.2,
+    parser.add_argument('--repeat', type=int, default=15, help='timeit repeats (best is kept)')
+    parser.add_argument('--min-time', type=float, default=0.05,
                         help='seconds per timeit run (sets the number of calls)')
     args = parser.parse_args(argv)
 
@@ -103,6 +103,7 @@ def main(argv=None):
     print(f'python {platform.python_version()}, numpy {np.__version__}, '
           f'pinocchio {pin.__version__}, OPENBLAS_CORETYPE='
           f'{os.environ.get("OPENBLAS_CORETYPE", "<unset>")}')
+    print(f'davinci_dynamics from {Path(dyn.__file__).parent}')
     print(f'model {model.name!r}, q = {Q.tolist()}, qd = {QD.tolist()}, qdd = {QDD.tolist()}')
     print(f'pinocchio: G^T rnea(G q, G qd, G qdd); G^T crba G; np.linalg.solve(G^T crba G, '
           f'tau - G^T nonLinearEffects){"" if full_m else " (crba upper triangle mirrored)"}')

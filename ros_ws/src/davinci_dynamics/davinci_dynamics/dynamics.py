@@ -46,37 +46,36 @@ from .kinematics import _chain, _dh_rates, _floats, _forward, _ZERO3, _ZERO5
 def _configuration(model, q):
     """Return (consts, joints, bodies, levers): what the recursion needs at configuration q.
 
-    joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I), with
-    c = R_0i r_i,Ci, p_C = o_i + c and I (6,) = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
+    joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I) flat (13,),
+    with c = R_0i r_i,Ci, p_C = o_i + c and I = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
     R_0i I_i^i R_0i^T about the COM; levers: per DH joint from the last to the first,
-    (revolute, z_{i-1}, z_{i-1} x o_{i-1}) flattened, for the torques of eq. 13.  All in the
+    (revolute, z_{i-1}, z_{i-1} x o_{i-1}) flat (7,), for the torques of eq. 13.  All in the
     base frame.
     """
     consts, axes, origins, joints = _chain(model, q)
     bodies = []
     levers = []
-    for ((ux, uy, uz), (vx, vy, vz), (wx, wy, wz)), (ox, oy, oz), (qx, qy, qz), \
-            (rev, (zx, zy, zz), _), m, (c0, c1, c2), (a, b, c, d, e, f) in zip(
-                axes, origins, origins[1:], joints, consts.masses, consts.coms,
-                consts.inertias):
+    for (ux, uy, uz, vx, vy, vz, wx, wy, wz), (ox, oy, oz), (qx, qy, qz), \
+            (rev, zx, zy, zz, _, _, _), (m, c0, c1, c2, a, b, c, d, e, f, principal) in zip(
+                axes, origins, origins[1:], joints, consts.links):
         cx, cy, cz = (c0 * ux + c1 * vx + c2 * wx, c0 * uy + c1 * vy + c2 * wy,
                       c0 * uz + c1 * vz + c2 * wz)
         # columns k0, k1, k2 of R I, then R I R^T = k0 u^T + k1 v^T + k2 w^T (symmetric)
-        if b or c or e:
+        if principal:   # the products of inertia vanish
+            k0x, k0y, k0z = a * ux, a * uy, a * uz
+            k1x, k1y, k1z = d * vx, d * vy, d * vz
+            k2x, k2y, k2z = f * wx, f * wy, f * wz
+        else:
             k0x, k0y, k0z = (a * ux + b * vx + c * wx, a * uy + b * vy + c * wy,
                              a * uz + b * vz + c * wz)
             k1x, k1y, k1z = (b * ux + d * vx + e * wx, b * uy + d * vy + e * wy,
                              b * uz + d * vz + e * wz)
             k2x, k2y, k2z = (c * ux + e * vx + f * wx, c * uy + e * vy + f * wy,
                              c * uz + e * vz + f * wz)
-        else:   # principal axes: the products of inertia vanish
-            k0x, k0y, k0z = a * ux, a * uy, a * uz
-            k1x, k1y, k1z = d * vx, d * vy, d * vz
-            k2x, k2y, k2z = f * wx, f * wy, f * wz
-        bodies.append((m, (cx, cy, cz), (qx + cx, qy + cy, qz + cz), (
-            k0x * ux + k1x * vx + k2x * wx, k0x * uy + k1x * vy + k2x * wy,
-            k0x * uz + k1x * vz + k2x * wz, k0y * uy + k1y * vy + k2y * wy,
-            k0y * uz + k1y * vz + k2y * wz, k0z * uz + k1z * vz + k2z * wz)))
+        bodies.append((m, cx, cy, cz, qx + cx, qy + cy, qz + cz,
+                       k0x * ux + k1x * vx + k2x * wx, k0x * uy + k1x * vy + k2x * wy,
+                       k0x * uz + k1x * vz + k2x * wz, k0y * uy + k1y * vy + k2y * wy,
+                       k0y * uz + k1y * vz + k2y * wz, k0z * uz + k1z * vz + k2z * wz))
         levers.append((rev, zx, zy, zz, zy * oz - zz * oy, zz * ox - zx * oz, zx * oy - zy * ox))
     levers.reverse()
     return consts, joints, bodies, levers
@@ -92,21 +91,21 @@ def _recursion(configuration, motions):
     consts, joints, bodies, levers = configuration
     out = []
     for thd, thdd, base_acc in motions:
-        start = 0
+        start = 0   # links 1..start at rest: no gravity, DH joints 1..start still
         if not any(base_acc):
             while start < 5 and not (thd[start] or thdd[start]):
                 start += 1
         moving = any(thd)
         wrenches = []   # (F, M) of links start+1..5: force, moment about the base origin
-        for (w, (ex, ey, ez), (ax, ay, az)), (m, (cx, cy, cz), (px, py, pz), inertia) in zip(
-                _forward(joints, thd, thdd, base_acc, start), bodies[start:]):
-            ixx, ixy, ixz, iyy, iyz, izz = inertia
+        for (wx, wy, wz, ex, ey, ez, ax, ay, az), \
+                (m, cx, cy, cz, px, py, pz, ixx, ixy, ixz, iyy, iyz, izz) in zip(
+                    _forward(joints, thd, thdd, base_acc, start), bodies[start:]):
+            # eq. 10 (COM acceleration a_C), Euler's N = I omega_dot + omega x I omega
             gx, gy, gz = ax + ey * cz - ez * cy, ay + ez * cx - ex * cz, az + ex * cy - ey * cx
             nx = ixx * ex + ixy * ey + ixz * ez
             ny = ixy * ex + iyy * ey + iyz * ez
             nz = ixz * ex + iyz * ey + izz * ez
             if moving:
-                wx, wy, wz = w
                 ux, uy, uz = wy * cz - wz * cy, wz * cx - wx * cz, wx * cy - wy * cx
                 gx += wy * uz - wz * uy
                 gy += wz * ux - wx * uz
@@ -131,7 +130,7 @@ def _recursion(configuration, motions):
                 tau.append(mx * zx + my * zy + mz * zz - (fx * lx + fy * ly + fz * lz))
             else:
                 tau.append(fx * zx + fy * zy + fz * zz)
-        t4, t3, t2, t1, t0 = tau
+        t4, t3, t2, t1, t0 = tau   # G^T tau_dh (virtual work)
         out.append([g0 * t0 + g1 * t1 + g2 * t2 + g3 * t3 + g4 * t4
                     for g0, g1, g2, g3, g4 in consts.G_cols])
     return out
@@ -238,7 +237,7 @@ def _pivot(x):
 
 
 def _cholesky_solve3(b00, b10, b11, b20, b21, b22, r0, r1, r2):
-    """Return x (3,) solving B x = r with B = L L^T (lower triangle b_ij given): L y = r, L^T x = y."""
+    """Return x (3,) solving B x = r, B = L L^T from its lower triangle: L y = r, L^T x = y."""
     l00 = _pivot(b00)
     l10 = b10 / l00
     l20 = b20 / l00
@@ -268,9 +267,12 @@ def potential_energy(model, q):
     consts, axes, origins, _ = _chain(model, q)
     g0, g1, g2 = consts.gravity
     total = 0.0
-    for (u, v, w), o, m, (c0, c1, c2) in zip(axes, origins[1:], consts.masses, consts.coms):
-        total += m * sum(g * (o[r] + c0 * u[r] + c1 * v[r] + c2 * w[r])
-                         for r, g in enumerate((g0, g1, g2)))
+    for (ux, uy, uz, vx, vy, vz, wx, wy, wz), (ox, oy, oz), link in zip(
+            axes, origins[1:], consts.links):
+        m, c0, c1, c2 = link[:4]
+        total += m * (g0 * (ox + c0 * ux + c1 * vx + c2 * wx)
+                      + g1 * (oy + c0 * uy + c1 * vy + c2 * wy)
+                      + g2 * (oz + c0 * uz + c1 * vz + c2 * wz))
     return -total
 
 

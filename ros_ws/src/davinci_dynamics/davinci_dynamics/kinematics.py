@@ -50,13 +50,11 @@ class _Constants:
 
     rows: per DH row (G row (3,), revolute, theta0, d0, a, cos alpha, sin alpha);
     G_rows (5 x 3) and G_cols (3 x 5) of the coupling; revolute (5,); gravity (3,) in
-    m/s^2; masses (5,);
-    coms (5 x 3) in the link frames; inertias (5 x 6): (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) about
-    the COM, link axes.
+    m/s^2; links: per link (mass, COM (3) in the link frame, Ixx, Ixy, Ixz, Iyy, Iyz, Izz
+    about the COM in the link axes, whether those axes are principal), flat.
     """
 
-    __slots__ = ('rows', 'G_rows', 'G_cols', 'revolute', 'gravity', 'masses', 'coms',
-                 'inertias')
+    __slots__ = ('rows', 'G_rows', 'G_cols', 'revolute', 'gravity', 'links')
 
     def __init__(self, model):
         dh = model.dh
@@ -67,10 +65,11 @@ class _Constants:
                               dh['d0'].tolist(), dh['a'].tolist(), dh['cos_alpha'].tolist(),
                               dh['sin_alpha'].tolist()))
         self.gravity = tuple(np.asarray(model.gravity, dtype=float).tolist())
-        self.masses = tuple(dh['masses'].tolist())
-        self.coms = tuple(tuple(c) for c in dh['coms'].tolist())
-        self.inertias = tuple((i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2])
-                              for i in dh['inertias'].tolist())
+        self.links = tuple(
+            (m, *c, i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2],
+             not (i[0][1] or i[0][2] or i[1][2]))
+            for m, c, i in zip(dh['masses'].tolist(), dh['coms'].tolist(),
+                               dh['inertias'].tolist()))
 
 
 _CONSTANTS = {}   # id(model) -> (weak reference to the model, _Constants)
@@ -94,16 +93,18 @@ def _constants(model):
 
 def _floats(x):
     """Return the entries of a (3,) array or sequence as a list of Python floats."""
-    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.ravel().tolist()
+    return [float(v) for v in x]
 
 
 def _chain(model, q):
     """Return (consts, axes, origins, joints) of the DH chain at q (3,), in Python floats.
 
-    axes[i] = (x, y, z): the base-frame axes of DH frame i + 1 (the columns of R_0,i+1);
-    origins[i]: origin o_i, i = 0..5; joints[i] = (revolute, z_i, o_i+1 - o_i): the axis of
-    DH joint i + 1 and the vector to the next origin, as _forward reads them.  Each frame
-    follows from the previous one through the fixed structure of Rz(theta) Rx(alpha):
+    axes[i] = (x, y, z) (9,): the base-frame axes of DH frame i + 1 (the columns of R_0,i+1);
+    origins[i] (3,): origin o_i, i = 0..5; joints[i] = (revolute, z_i (3), o_i+1 - o_i (3)):
+    the axis of DH joint i + 1 and the vector to the next origin, as _forward reads them.
+    Each frame follows from the previous one through the fixed structure of Rz(theta) Rx(alpha):
     x = ct X + st Y, y' = ct Y - st X, y = ca y' + sa Z, z = ca Z - sa y', and
     o = O + a x + d Z, with (X, Y, Z, O) the previous frame.
     """
@@ -120,29 +121,30 @@ def _chain(model, q):
             theta, d = theta0 + x, d0
         else:
             theta, d = theta0, d0 + x
-        ct, st = math.cos(theta), math.sin(theta)
+        try:
+            ct, st = math.cos(theta), math.sin(theta)
+        except ValueError:   # theta = +-inf: nan as numpy gives, for a diverged state
+            ct = st = math.nan
         xx, xy, xz = ct * Xx + st * Yx, ct * Xy + st * Yy, ct * Xz + st * Yz
         px, py, pz = ct * Yx - st * Xx, ct * Yy - st * Xy, ct * Yz - st * Xz
         rx, ry, rz = a * xx + d * Zx, a * xy + d * Zy, a * xz + d * Zz
-        joints.append((rev, (Zx, Zy, Zz), (rx, ry, rz)))
+        joints.append((rev, Zx, Zy, Zz, rx, ry, rz))
         Ox, Oy, Oz = Ox + rx, Oy + ry, Oz + rz
         origins.append((Ox, Oy, Oz))
         Xx, Xy, Xz = xx, xy, xz
-        Yx, Yy, Yz, Zx, Zy, Zz = (ca * px + sa * Zx, ca * py + sa * Zy, ca * pz + sa * Zz,
-                                  ca * Zx - sa * px, ca * Zy - sa * py, ca * Zz - sa * pz)
-        axes.append(((Xx, Xy, Xz), (Yx, Yy, Yz), (Zx, Zy, Zz)))
+        if sa:
+            Yx, Yy, Yz, Zx, Zy, Zz = (ca * px + sa * Zx, ca * py + sa * Zy, ca * pz + sa * Zz,
+                                      ca * Zx - sa * px, ca * Zy - sa * py, ca * Zz - sa * pz)
+        else:   # Rx(alpha) = diag(1, ca, ca)
+            Yx, Yy, Yz, Zx, Zy, Zz = ca * px, ca * py, ca * pz, ca * Zx, ca * Zy, ca * Zz
+        axes.append((Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz))
     return consts, axes, origins, joints
-
-
-def _rotation(frame):
-    """Return the rows of the rotation matrix whose columns are the axes (x, y, z)."""
-    return tuple(zip(*frame))
 
 
 def frames(model, q):
     """Return (R (5, 3, 3), o (6, 3)): DH frame rotations 1..5 and origins 0..5, base frame."""
     _, axes, origins, _ = _chain(model, q)
-    return np.array(axes).transpose(0, 2, 1).copy(), np.array(origins)
+    return np.array(axes).reshape(5, 3, 3).transpose(0, 2, 1).copy(), np.array(origins)
 
 
 def link_transforms(model, q):
@@ -171,7 +173,7 @@ def tip_position(model, q):
 def tip_pose(model, q):
     """Return (p (3,) m, R (3, 3)) of the tool-tip frame (DH frame 5) in the base frame."""
     _, axes, origins, _ = _chain(model, q)
-    return np.array(origins[5]), np.array(_rotation(axes[4]))
+    return np.array(origins[5]), np.array(axes[4]).reshape(3, 3).T.copy()
 
 
 def tip_jacobian(model, q):
@@ -183,7 +185,7 @@ def tip_jacobian(model, q):
     consts, _, origins, joints = _chain(model, q)
     px, py, pz = origins[5]
     cols = []
-    for (rev, (zx, zy, zz), _), (ox, oy, oz) in zip(joints, origins):
+    for (rev, zx, zy, zz, _, _, _), (ox, oy, oz) in zip(joints, origins):
         if rev:
             dx, dy, dz = px - ox, py - oy, pz - oz
             cols.append((zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx))
@@ -195,7 +197,7 @@ def tip_jacobian(model, q):
 def angular_jacobian(model, q):
     """Return J_omega (3, 3) with the tip's angular velocity omega = J_omega qd."""
     consts, _, _, joints = _chain(model, q)
-    cols = [z if rev else _ZERO3 for rev, z, _ in joints]
+    cols = [joint[1:4] if joint[0] else _ZERO3 for joint in joints]
     return _project_columns(cols, consts.G_cols)
 
 
@@ -211,7 +213,7 @@ def _forward(joints, thd, thdd, base_acc, start=0):
     joints: from _chain; thd, thdd (5,): DH joint rates and accelerations; base_acc (3,):
     linear acceleration of the base (minus gravity to include gravity).  Links before
     `start` must be at rest (zero base_acc and zero joint motion up to there): they are
-    skipped.  Return [(omega, omega_dot, acc)] of links start+1..5 (3-tuples), with
+    skipped.  Return [(omega, omega_dot, acc) (9,)] of links start+1..5, with
     omega_i = omega_{i-1} + thd_i z_{i-1} and
     omega_dot_i = omega_dot_{i-1} + thdd_i z_{i-1} + omega_{i-1} x thd_i z_{i-1} (revolute;
     unchanged across a prismatic joint), and for r_i = o_i - o_{i-1}
@@ -225,7 +227,7 @@ def _forward(joints, thd, thdd, base_acc, start=0):
     ax, ay, az = base_acc
     out = []
     for i in range(start, 5):
-        rev, (zx, zy, zz), (rx, ry, rz) = joints[i]
+        rev, zx, zy, zz, rx, ry, rz = joints[i]
         s, sdd = thd[i], thdd[i]
         if rev:
             if moving:
@@ -252,7 +254,7 @@ def _forward(joints, thd, thdd, base_acc, start=0):
                 ax += s2 * (wy * zz - wz * zy)
                 ay += s2 * (wz * zx - wx * zz)
                 az += s2 * (wx * zy - wy * zx)
-        out.append(((wx, wy, wz), (ex, ey, ez), (ax, ay, az)))
+        out.append((wx, wy, wz, ex, ey, ez, ax, ay, az))
     return out
 
 
@@ -274,12 +276,13 @@ def forward_pass(model, R, o, qd, qdd, base_acc):
     """
     consts = _constants(model)
     o = np.asarray(o, dtype=float)
-    joints = list(zip(consts.revolute, joint_axes(np.asarray(R, dtype=float)).tolist(),
-                      (o[1:] - o[:-1]).tolist()))
+    joints = [(rev, *z, *r) for rev, z, r in zip(
+        consts.revolute, joint_axes(np.asarray(R, dtype=float)).tolist(),
+        (o[1:] - o[:-1]).tolist())]
+    rows = np.broadcast_arrays(*(np.asarray(x, dtype=float).reshape(-1, 3)
+                                 for x in (qd, qdd, base_acc)))
     states = [_forward(joints, _dh_rates(consts.G_rows, v), _dh_rates(consts.G_rows, a), g)
-              for v, a, g in zip(np.asarray(qd, dtype=float).reshape(-1, 3).tolist(),
-                                 np.asarray(qdd, dtype=float).reshape(-1, 3).tolist(),
-                                 np.asarray(base_acc, dtype=float).reshape(-1, 3).tolist())]
+              for v, a, g in zip(*(r.tolist() for r in rows))]
     out = np.array(states).reshape(-1, 5, 3, 3)   # (k, link, quantity, xyz)
     return out[:, :, 0].copy(), out[:, :, 1].copy(), out[:, :, 2].copy()
 
@@ -288,7 +291,7 @@ def tip_jacobian_dot_qd(model, q, qd):
     """Return J_dot qd (3,) in m/s^2: the tip acceleration at zero qdd and zero gravity."""
     consts, _, _, joints = _chain(model, q)
     thd = _dh_rates(consts.G_rows, _floats(qd))
-    return np.array(_forward(joints, thd, _ZERO5, _ZERO3)[-1][2])
+    return np.array(_forward(joints, thd, _ZERO5, _ZERO3)[-1][6:])
 
 
 def manipulability(model, q):
