@@ -27,11 +27,10 @@ RECORDER = ROOT / 'ros_ws/install/davinci_experiments/lib/davinci_experiments/re
 DOMAIN_ID = 69
 
 
-def run_trial(node, executor, messages, rate, storage, workdir):
+def run_trial(node, executor, messages, rate, storage, bag):
     """Record ``messages`` published at ``rate`` msgs/s (0: unpaced); return a result dict."""
     from rosbags.highlevel import AnyReader
 
-    bag = Path(workdir) / f'bench_{storage}_{rate or "max"}'
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     proc = subprocess.Popen([str(RECORDER), '--ros-args', '-p', f'output_dir:={bag}',
@@ -42,7 +41,8 @@ def run_trial(node, executor, messages, rate, storage, workdir):
         topics = [t for t in node.pubs if t != 'reference_path']
         if not node.wait_for_subscribers(lambda: executor.spin_once(timeout_sec=0.05),
                                          topics=topics, timeout_s=30):
-            raise RuntimeError('recorder did not subscribe')
+            proc.kill()
+            raise RuntimeError(f'recorder did not subscribe:\n{proc.communicate()[0]}')
         time.sleep(0.5)
         plan, k = [], 0
         while len(plan) < messages:
@@ -102,8 +102,9 @@ def main(argv=None):
     best = 0.0
     try:
         with tempfile.TemporaryDirectory() as workdir:
-            for rate in rates:
-                r = run_trial(node, executor, args.messages, rate, args.storage, workdir)
+            for trial, rate in enumerate(rates):
+                bag = Path(workdir) / f'bench_{trial}_{rate or "max"}'
+                r = run_trial(node, executor, args.messages, rate, args.storage, bag)
                 ok = r['lost'] == 0
                 if ok:
                     best = max(best, r['publish_rate'])

@@ -18,6 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 LIB = ROOT / 'ros_ws/install/davinci_experiments/lib/davinci_experiments'
 RECORDER = LIB / 'recorder_node'
 RECOVER = LIB / 'davinci-bag-recover'
+PARAMS = ROOT / 'ros_ws/install/davinci_experiments/share/davinci_experiments/config/' \
+    'recorder.yaml'
 STEP_NS = 1_000_000
 STEPS_PER_S = 700   # wall pacing of the fake graph (about 4300 messages/s)
 
@@ -52,7 +54,7 @@ def graph(monkeypatch):
 
 
 def _start_recorder(domain_id, bag, *extra):
-    cmd = [str(RECORDER), '--ros-args', '-p', f'output_dir:={bag}', *extra]
+    cmd = [str(RECORDER), '--ros-args', *extra, '-p', f'output_dir:={bag}']
     return subprocess.Popen(cmd, env=_env(domain_id), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 
@@ -96,14 +98,15 @@ def _leaf(topic):
     return topic.rsplit('/', 1)[-1]
 
 
-@pytest.mark.parametrize('sig,storage,domain_id', [
-    (signal.SIGINT, 'mcap', 62), (signal.SIGTERM, 'sqlite3', 63)])
-def test_signal_closes_a_complete_bag(graph, tmp_path, sig, storage, domain_id):
-    node, executor = graph(domain_id, namespace='/arm2')
+@pytest.mark.parametrize('sig,storage,domain_id,namespace', [
+    (signal.SIGINT, 'mcap', 62, ''), (signal.SIGTERM, 'sqlite3', 63, '/arm2')])
+def test_signal_closes_a_complete_bag(graph, tmp_path, sig, storage, domain_id, namespace):
+    node, executor = graph(domain_id, namespace=namespace)
     node.publish_path(0)  # latched before the recorder starts
     bag = tmp_path / 'bag'
-    proc = _start_recorder(domain_id, bag, '-p', f'storage:={storage}',
-                           '-p', 'roll_period_s:=0.25', '-r', '__ns:=/arm2',
+    args = ['-r', f'__ns:={namespace}'] if namespace else ['--params-file', str(PARAMS)]
+    proc = _start_recorder(domain_id, bag, *args, '-p', f'storage:={storage}',
+                           '-p', 'roll_period_s:=0.25',
                            '-p', 'metadata_json:=\'{"run_name": "proc"}\'')
     try:
         published = _publish(node, executor, 700)
@@ -121,7 +124,7 @@ def test_signal_closes_a_complete_bag(graph, tmp_path, sig, storage, domain_id):
     assert len(meta['relative_file_paths']) == 3  # 0.7 s sim time, 0.25 s per file
     assert not [p for p in bag.iterdir() if p.is_dir()]
     names = {t['topic_metadata']['name'] for t in meta['topics_with_message_count']}
-    assert '/arm2/joint_states' in names and '/clock' in names
+    assert f'{namespace}/joint_states' in names and '/clock' in names
     recorded = _bag_stamps(bag)
     for topic, stamps in published.items():
         assert recorded[_leaf(topic)] == stamps, topic

@@ -37,3 +37,28 @@ def test_run_sim_names_the_failed_node(tmp_path):
          '--domain-id', '96'], capture_output=True, text=True, timeout=240)
     assert proc.returncode != 0
     assert 'trajectory_node' in proc.stderr
+
+
+def _bag_content(bag):
+    with AnyReader([bag]) as reader:
+        out = {}
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, bytes(raw)))
+    return out
+
+
+def test_two_lockstep_runs_give_identical_bags(tmp_path):
+    bags = []
+    for i in (1, 2):
+        out = tmp_path / f'run{i}'
+        proc = subprocess.run(
+            [str(ROOT / 'scripts' / 'run_sim.sh'), '--controller', 'pd', '--trajectory',
+             'suture', '--tf', '1.0', '--duration', '0.3', '--torque-noise', '0.001',
+             '--out', str(out), '--domain-id', str(96 + i)],
+            capture_output=True, text=True, timeout=240)
+        assert proc.returncode == 0, proc.stderr
+        bags.append(_bag_content(out / 'bag'))
+    assert set(bags[0]) == set(bags[1])
+    assert len(bags[0]['/joint_states']) == 301
+    for topic in bags[0]:
+        assert bags[0][topic] == bags[1][topic], topic

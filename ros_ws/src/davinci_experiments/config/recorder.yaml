@@ -2,7 +2,8 @@
 #   recorder_node --ros-args --params-file <share>/davinci_experiments/config/recorder.yaml \
 #     -p output_dir:=bags/run1
 # Topic names are relative: with -r __ns:=/arm1 they become /arm1/joint_states, ...
-# (/clock stays global). See docs/recording.md.
+# (/clock stays global); a namespaced recorder needs the key /arm1/recorder_node (or
+# /**/recorder_node) instead of recorder_node. See docs/recording.md.
 recorder_node:
   ros__parameters:
     # Bag directory to create; must not exist. Empty: rosbag2_<date>-<time> in the cwd.

@@ -203,8 +203,9 @@ def write_metadata(bag_path, metadata):
     """Write ``metadata.yaml`` of ``bag_path`` atomically (temporary file + rename)."""
     path = Path(bag_path) / 'metadata.yaml'
     tmp = path.with_suffix('.yaml.tmp')
-    tmp.write_text(yaml.safe_dump(metadata, sort_keys=False, default_flow_style=False),
-                   encoding='utf8')
+    dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)  # libyaml: ~10x faster
+    tmp.write_text(yaml.dump(metadata, Dumper=dumper, sort_keys=False,
+                             default_flow_style=False), encoding='utf8')
     os.replace(tmp, path)
 
 

@@ -139,7 +139,6 @@ class TrajectoryNode(Node):
         self._pub_diag = self.create_publisher(
             DiagnosticArray, rif.DIAGNOSTICS, rif.DIAGNOSTICS_QOS)
         self._pub_path.publish(path_message(self.reference, self.settings.path_samples))
-        self._publish_diagnostic(DiagnosticStatus.OK, self.report.describe())
         self._sub_clock = self.create_subscription(Clock, rif.CLOCK, self._on_clock,
                                                    rif.CLOCK_QOS)
 
@@ -180,6 +179,10 @@ class TrajectoryNode(Node):
             self.get_logger().error(f'no reference at t = {t_ns} ns: {exc}')
             self._publish_diagnostic(DiagnosticStatus.ERROR, f't = {t_ns} ns: {exc}')
             return
+        if self.ticks == 0:
+            # Published with the first tick, not at start-up: the plant starts t = 0 only
+            # once its peers (the recorder among them) are matched, so it is never missed.
+            self._publish_diagnostic(DiagnosticStatus.OK, self.report.describe())
         self._pub_ref.publish(ref)
         self._pub_pose.publish(pose)
         self.ticks += 1
