@@ -90,6 +90,7 @@ def run_graph(params, domain_id, wall_timeout_s=300.0, probe=True):
         executor.shutdown()
         assert plant.done, f'graph did not finish within {wall_timeout_s} s'
         counters = {'rejected': dict(plant.rejected), 'answers': plant.answers,
+                    'brake_events': plant.brake_events, 'overruns': plant.overruns,
                     'saturation_count': plant.plant.saturation_count.copy(),
                     'steps': plant.plant.k}
         return plant.exit_code, probe_node, counters
