@@ -96,7 +96,7 @@ class BadController(Node):
             n = self.names
             bad = [(n, [np.nan, 0.0, 0.0], t), (n, [np.inf, 0.0, 0.0], t),
                    (n, [0.0, 0.0], t), (['a', 'b', 'c'], tau, t), (n[::-1], tau, t),
-                   (n, tau, t - 3_000_000), (n, tau, t + 1_000_000), (n, [1e7, 0.0, 0.0], t)]
+                   (n, tau, t - 3_000_000), (n, tau, t + 1_000_000), (n, [1e10, 0.0, 0.0], t)]
             for names, effort, stamp in bad:
                 self.pub.publish(ri.joint_state_msg(stamp, names, effort=effort))
         self.pub.publish(ri.effort_command_msg(t, self.names, tau))

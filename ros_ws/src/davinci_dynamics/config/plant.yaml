@@ -16,7 +16,7 @@ plant_node:
     measurement_seed: 2
     hard_stops: true
     saturate: true
-    effort_sanity_bound: 1000000.0
+    effort_sanity_bound: 1000000000.0
     lockstep_timeout_s: 2.0
     startup_timeout_s: 60.0
     startup_retry_s: 0.5

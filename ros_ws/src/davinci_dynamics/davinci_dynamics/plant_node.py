@@ -46,7 +46,7 @@ PARAMETERS = {
     'measurement_seed': (2, 'seed of the measurement noise'),
     'hard_stops': (True, 'treat joint position limits as inelastic hard stops'),
     'saturate': (True, 'saturate efforts at the model effort limits'),
-    'effort_sanity_bound': (1e6, 'reject commands above this magnitude (N m, N): a bug, '
+    'effort_sanity_bound': (1e9, 'reject commands above this magnitude (N m, N): a bug, '
                                  'not a control action; saturation handles the rest'),
     'lockstep_timeout_s': (2.0, 'lockstep: wall time to wait for an answer, s'),
     'startup_timeout_s': (60.0, 'wall time to wait for peers and the first answer, s'),
