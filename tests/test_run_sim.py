@@ -61,4 +61,27 @@ def test_two_lockstep_runs_give_identical_bags(tmp_path):
     assert set(bags[0]) == set(bags[1])
     assert len(bags[0]['/joint_states']) == 301
     for topic in bags[0]:
-        assert bags[0][topic] == bags[1][topic], topic
+        # Messages of one publisher keep their order; messages with the same stamp from two
+        # publishers (plant and trajectory diagnostics at t = 0) may arrive in either order.
+        assert sorted(bags[0][topic]) == sorted(bags[1][topic]), topic
+        if topic != '/diagnostics':
+            assert bags[0][topic] == bags[1][topic], topic
+
+
+def test_plant_node_exits_zero_on_sigint_and_sigterm():
+    import os
+    import signal
+    import time
+    exe = ROOT / 'ros_ws' / 'install' / 'davinci_dynamics' / 'lib' / 'davinci_dynamics' / 'plant_node'
+    env = dict(os.environ, ROS_DOMAIN_ID='89', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        proc = subprocess.Popen([str(exe)], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        line = proc.stdout.readline()        # the start-up log line: waiting for peers
+        assert 'lockstep plant' in line, line
+        time.sleep(0.3)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=10)
+        assert proc.returncode == 0, line + out
+        assert 'Traceback' not in out

@@ -4,8 +4,10 @@ tau = n^(q, qd) + B^(q) (qdd_d - K_d (qd - qd_d) - K_p (q - q_d)), K_p = w_n^2,
 K_d = 2 zeta w_n, with B^ and n^ from the model scaled by mass_scale (the estimate).
 """
 
+from davinci_dynamics.ros_node_runner import main_for
+
 from .controllers import ComputedTorqueController
-from .ros_controller_base import ControllerNodeBase, main_for
+from .ros_controller_base import ControllerNodeBase
 
 
 class ComputedTorqueNode(ControllerNodeBase):

@@ -112,24 +112,12 @@ def parse_config(values):
 def inertia_min(model, q3_nominal=None, grid=9):
     """Return (b_min (3,), q_argmin (3, 3)): min of B_ii(q) on a grid of the joint box.
 
-    The box is the one worst_case_inertia searches (unbounded revolute joints over one
-    turn; an unbounded insertion, or any insertion when q3_nominal is given, fixed at
-    q3_nominal, default model.q3_nominal).  A grid of `grid` points per joint, no
+    The box is dynamics.inertia_search_box(model, q3_nominal), the one worst_case_inertia
+    searches.  A grid of `grid` points per joint, no
     refinement: it bounds how much stiffer than designed the PD loop becomes.
     """
-    lo = np.array(model.q_min, dtype=float)
-    hi = np.array(model.q_max, dtype=float)
-    for i in range(2):
-        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])) or hi[i] - lo[i] > 2 * np.pi:
-            mid = 0.5 * (lo[i] + hi[i]) if np.isfinite(lo[i]) and np.isfinite(hi[i]) else 0.0
-            lo[i], hi[i] = mid - np.pi, mid + np.pi
-    fixed = q3_nominal
-    if fixed is None and not (np.isfinite(lo[2]) and np.isfinite(hi[2])):
-        fixed = model.q3_nominal
-    if fixed is not None:
-        lo[2] = hi[2] = float(fixed)
-    axes = [np.linspace(lo[i], hi[i], grid) if hi[i] > lo[i] else np.array([lo[i]])
-            for i in range(3)]
+    lo, hi, _ = dynamics.inertia_search_box(model, q3_nominal)
+    axes = dynamics.box_axes(lo, hi, grid)
     best = np.full(3, np.inf)
     where = np.zeros((3, 3))
     for q in itertools.product(*axes):

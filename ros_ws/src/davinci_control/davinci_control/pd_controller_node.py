@@ -5,8 +5,10 @@ computed at start-up with davinci_dynamics.dynamics.worst_case_inertia (and logg
 its maximizing configurations) unless the parameter b_max overrides it.
 """
 
+from davinci_dynamics.ros_node_runner import main_for
+
 from .controllers import PdController
-from .ros_controller_base import ControllerNodeBase, main_for
+from .ros_controller_base import ControllerNodeBase
 
 
 class PdControllerNode(ControllerNodeBase):

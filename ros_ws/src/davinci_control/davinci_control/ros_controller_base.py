@@ -8,13 +8,10 @@ its extra parameters and the controller class.
 """
 
 import math
-import signal
-import sys
 import time
 
 from davinci_dynamics import ros_interfaces as ri
 from davinci_dynamics.model import load_model
-from davinci_dynamics.ros_node_runner import run_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
@@ -228,21 +225,6 @@ class ControllerNodeBase(Node):
         status.values = [KeyValue(key=k, value=v) for k, v in self.diagnostic_values()]
         msg.status = [status]
         self.pub_diag.publish(msg)
-
-
-def main_for(node_class):
-    """Return a console-script main() running node_class; SIGINT and SIGTERM exit 0.
-
-    rclpy installs no signal handlers for a non-default context (run_node makes one), so
-    SIGTERM would kill the process with no clean-up: here it raises KeyboardInterrupt like
-    SIGINT, which run_node turns into a clean shutdown.
-    """
-    def main(args=None):
-        # A shell starts background jobs with SIGINT ignored; install both explicitly.
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
-        sys.exit(run_node(node_class, args if args is not None else sys.argv))
-    return main
 
 
 def _fmt(values):

@@ -291,29 +291,44 @@ class WorstCaseInertia:
                 for i, name in enumerate(joint_names)]
 
 
-def worst_case_inertia(model, q3_nominal=None, grid=9, refine=40):
-    """Return B_max,ii = max of B_ii(q) over the joint-limit box, and where it is reached.
+def inertia_search_box(model, q3_nominal=None):
+    """Return (lo (3,), hi (3,), fixed_q3) of the box that inertia searches cover.
 
-    Unbounded joints are treated as follows: a revolute joint is searched over one turn;
-    an unbounded insertion is fixed at q3_nominal (default model.q3_nominal, the seed's
-    0.5 m).  Passing q3_nominal also fixes a bounded insertion at that value (the seed's
-    procedure).  The search is a grid of `grid` points per joint followed by a shrinking
-    coordinate search (`refine` rounds) from the best grid point of each B_ii.
+    A revolute joint without finite limits (or with more than a turn) is searched over one
+    turn; an unbounded insertion is fixed at q3_nominal (default model.q3_nominal, the
+    seed's 0.5 m), and passing q3_nominal fixes a bounded insertion too (the seed's
+    procedure).  fixed_q3 is None when the insertion is searched over its limits.
     """
     lo = np.array(model.q_min, dtype=float)
     hi = np.array(model.q_max, dtype=float)
     for i in range(2):
-        if not np.isfinite(lo[i]) or not np.isfinite(hi[i]) or hi[i] - lo[i] > 2 * np.pi:
-            mid = 0.0 if not (np.isfinite(lo[i]) and np.isfinite(hi[i])) else 0.5 * (lo[i] + hi[i])
+        finite = np.isfinite(lo[i]) and np.isfinite(hi[i])
+        if not finite or hi[i] - lo[i] > 2 * np.pi:
+            mid = 0.5 * (lo[i] + hi[i]) if finite else 0.0
             lo[i], hi[i] = mid - np.pi, mid + np.pi
     fixed_q3 = q3_nominal
     if fixed_q3 is None and not (np.isfinite(lo[2]) and np.isfinite(hi[2])):
         fixed_q3 = model.q3_nominal
     if fixed_q3 is not None:
         lo[2] = hi[2] = float(fixed_q3)
+    return lo, hi, fixed_q3
 
-    axes = [np.linspace(lo[i], hi[i], grid) if hi[i] > lo[i] else np.array([lo[i]])
-            for i in range(3)]
+
+def box_axes(lo, hi, grid):
+    """Return per-joint grids of `grid` points over [lo, hi] (one point where lo == hi)."""
+    return [np.linspace(lo[i], hi[i], grid) if hi[i] > lo[i] else np.array([lo[i]])
+            for i in range(len(lo))]
+
+
+def worst_case_inertia(model, q3_nominal=None, grid=9, refine=40):
+    """Return B_max,ii = max of B_ii(q) over the joint-limit box, and where it is reached.
+
+    The box is inertia_search_box(model, q3_nominal).  The search is a grid of `grid`
+    points per joint followed by a shrinking coordinate search (`refine` rounds) from the
+    best grid point of each B_ii.
+    """
+    lo, hi, fixed_q3 = inertia_search_box(model, q3_nominal)
+    axes = box_axes(lo, hi, grid)
     best_val = np.full(3, -np.inf)
     best_q = np.zeros((3, 3))
     tol = 1e-12

@@ -7,11 +7,12 @@ validated once here; every algorithm downstream trusts it.
 
 from dataclasses import dataclass, field, replace
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from .resources import config_dir, names_a_file
 
 PRESETS = ('default', 'seed')
 N_JOINTS = 3
@@ -93,14 +94,7 @@ class ArmModel:
 
 def model_dir():
     """Return the directory holding the preset model files (installed share or source)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory('davinci_dynamics')) / 'config' / 'models'
-        if share.is_dir():
-            return share
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / 'models'
+    return config_dir('davinci_dynamics', 'models', __file__)
 
 
 def model_path(preset):
@@ -117,8 +111,7 @@ def load_model(source='default'):
     Raises ModelError naming the file, the key and the link on any invalid input.
     """
     source = str(source)
-    path = Path(source) if (os.sep in source or source.endswith(('.yaml', '.yml'))) \
-        else model_path(source)
+    path = Path(source) if names_a_file(source) else model_path(source)
     try:
         text = path.read_text()
     except OSError as exc:

@@ -12,10 +12,10 @@ whatever was sampled before.  Pure numpy; no ROS.
 
 from dataclasses import dataclass, field, fields, replace
 import math
-import os
 from pathlib import Path
 
 from davinci_dynamics import kinematics
+from davinci_dynamics.resources import config_dir, names_a_file
 import numpy as np
 import yaml
 
@@ -33,14 +33,7 @@ class ConfigError(ValueError):
 
 def path_dir():
     """Return the directory holding the path preset files (installed share or source)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory('davinci_trajectory')) / 'config' / 'paths'
-        if share.is_dir():
-            return share
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / 'paths'
+    return config_dir('davinci_trajectory', 'paths', __file__)
 
 
 def load_path_file(source):
@@ -50,7 +43,7 @@ def load_path_file(source):
     L (m), rho (m), R_alpha (3x3), p_alpha (3, m) and optionally name.
     """
     source = str(source)
-    if os.sep in source or source.endswith(('.yaml', '.yml')):
+    if names_a_file(source):
         path = Path(source)
     elif source in PATH_PRESETS:
         path = path_dir() / f'{source}.yaml'

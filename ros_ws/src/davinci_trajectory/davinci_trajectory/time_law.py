@@ -30,7 +30,20 @@ def cubic_rest_to_rest(delta, duration, t):
             6.0 * delta / (duration * duration) * (1.0 - 2.0 * tau))
 
 
-class CubicTimeLaw:
+class _RestToRest:
+    """A time law at rest before t = 0 and after t_f; subclasses give _inside(0 < t < t_f)."""
+
+    def evaluate(self, t):
+        """Return (s m, s_dot m/s, s_ddot m/s^2) at time t (s)."""
+        t = float(t)
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        if t >= self.duration:
+            return self.length, 0.0, 0.0
+        return self._inside(t)
+
+
+class CubicTimeLaw(_RestToRest):
     """One cubic s(t) over the whole length (seed eqs. 59-60, and s_ddot).
 
     Peak speed 1.5 length / t_f at t_f / 2.  The path's corners are crossed at speed.
@@ -43,17 +56,11 @@ class CubicTimeLaw:
         self.duration = _positive('t_f (s)', t_f)
         self.rest_times = (0.0, self.duration)
 
-    def evaluate(self, t):
-        """Return (s m, s_dot m/s, s_ddot m/s^2) at time t (s)."""
-        t = float(t)
-        if t <= 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration:
-            return self.length, 0.0, 0.0
+    def _inside(self, t):
         return cubic_rest_to_rest(self.length, self.duration, t)
 
 
-class RestAtCornersTimeLaw:
+class RestAtCornersTimeLaw(_RestToRest):
     """A rest-to-rest cubic on each stretch between corners, durations proportional to length.
 
     breakpoints: increasing s values (m) from 0 to the length, the corners in between.
@@ -76,13 +83,7 @@ class RestAtCornersTimeLaw:
         times.append(self.duration)
         self.rest_times = tuple(times)
 
-    def evaluate(self, t):
-        """Return (s m, s_dot m/s, s_ddot m/s^2) at time t (s)."""
-        t = float(t)
-        if t <= 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration:
-            return self.length, 0.0, 0.0
+    def _inside(self, t):
         j = bisect.bisect_right(self.rest_times, t) - 1
         t0, t1 = self.rest_times[j], self.rest_times[j + 1]
         s0, s1 = self.breakpoints[j], self.breakpoints[j + 1]
