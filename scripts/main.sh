@@ -7,7 +7,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 out="$ROOT/runs/main_$(date +%Y%m%d-%H%M%S)"
 case "${1:-}" in
-  -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+  -h|--help) awk 'NR > 1 && /^#/ {print; next} NR > 1 {exit}' "$0"; exit 0 ;;
   --out) out="$2" ;;
 esac
 "$ROOT/scripts/setup.sh"

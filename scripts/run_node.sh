@@ -11,7 +11,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 node="${1:-}"
 case "$node" in
-  -h|--help|"") sed -n '2,10p' "$0"; [ -n "$node" ]; exit $? ;;
+  -h|--help|"") awk 'NR > 1 && /^#/ {print; next} NR > 1 {exit}' "$0"; [ -n "$node" ]; exit $? ;;
   plant_node) pkg=davinci_dynamics; cfg=plant.yaml ;;
   pd_controller_node) pkg=davinci_control; cfg=pd_controller.yaml ;;
   computed_torque_node) pkg=davinci_control; cfg=computed_torque.yaml ;;

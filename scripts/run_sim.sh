@@ -31,7 +31,7 @@ i=0
 while [ $i -lt ${#args[@]} ]; do
   a="${args[$i]}"
   case "$a" in
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ {print; next} NR > 1 {exit}' "$0"; exit 0 ;;
     --out) out="${args[$((i+1))]}"; i=$((i+2)); continue ;;
     --domain-id) domain="${args[$((i+1))]}"; i=$((i+2)); continue ;;
     --controller) controller="${args[$((i+1))]}" ;;

@@ -11,7 +11,7 @@ out="$ROOT/runs/study_$(date +%Y%m%d-%H%M%S)"
 args=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ {print; next} NR > 1 {exit}' "$0"; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     *) args+=("$1"); shift ;;
   esac
