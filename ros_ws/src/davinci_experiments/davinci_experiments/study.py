@@ -118,11 +118,12 @@ def conclusions(metrics):
         lines += [f'* **Best ω_n (seed: 50 Hz for both controllers).** PD unit step, worst-joint '
                   f'RMS error: ' + ', '.join(f'{w} Hz {rms[w]:.4g}' for w in rms)
                   + '; largest overshoot: ' + ', '.join(f'{w} Hz {over[w]:.3g} %' for w in over)
-                  + f'. Lowest RMS error here: {best} Hz. In lockstep the controller answers '
-                  'within the period, so 100 Hz keeps 39.6° of phase margin and is the fastest; '
-                  'with one period of delay (real time) it has none (see the controllers\' '
-                  'margin report). The seed\'s Simulink loop had that delay, which is why it '
-                  'found 100 Hz worse.']
+                  + f'. Lowest RMS error here: {best} Hz. These runs are lockstep: the '
+                  'controller answers within the period, and the discrete loop at 100 Hz keeps '
+                  'a phase margin of 39.6° (controller start-up report); with one period of '
+                  'delay, as in real time, it has none. The seed does not describe its loop\'s '
+                  'sampling or delay, so whether that explains its preference for 50 Hz cannot '
+                  'be checked from the seed.']
     sut = {k: m for k, m in metrics.items() if m['group'] in ('suture', 'main')
            and m.get('tip_error')}
     pairs = [(k, k[:-2] + 'ct') for k in sut if k.endswith('_pd') and k[:-2] + 'ct' in sut]
