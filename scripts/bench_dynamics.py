@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Time this project's dynamics against Pinocchio on the same model and state.
+"""
+Time this project's dynamics against Pinocchio on the same model and state.
 
 For one fixed state (q, qd, qdd, tau) print microseconds per call, best of several timeit
 repeats, of inverse dynamics, the mass matrix and forward dynamics, for davinci_dynamics

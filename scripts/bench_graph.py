@@ -1,4 +1,5 @@
-"""Benchmark the lockstep graph: steps per second in one process and across processes.
+"""
+Benchmark the lockstep graph: steps per second in one process and across processes.
 
 Prints, in one run: the offline closed loop (pure compute, no ROS), the lockstep graph in
 one process (one EventsExecutor) and as separate processes (scripts/run_sim.sh, no

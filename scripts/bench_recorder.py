@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the recorder: messages/s written by recorder_node running as its own process.
+"""
+Benchmark the recorder: messages/s written by recorder_node running as its own process.
 
 The graph publishes about 5 messages per 1 ms step, i.e. 5000 messages/s at 1 kHz in
 real time.  This script publishes the graph's topics (FakeGraphPublisher: /clock,

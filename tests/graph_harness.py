@@ -1,4 +1,5 @@
-"""Run the lockstep graph in one process (one EventsExecutor) and collect what it publishes.
+"""
+Run the lockstep graph in one process (one EventsExecutor) and collect what it publishes.
 
 Used by the integration tests: every node of the graph, built from the same parameter
 dictionaries as `davinci_experiments.run_config` writes for run_sim.sh, plus a probe node
@@ -58,7 +59,8 @@ def to_parameters(values):
 
 
 def run_graph(params, domain_id, wall_timeout_s=300.0, probe=True):
-    """Run the graph of `params` ({node_name: parameters}) until the plant is done.
+    """
+    Run the graph of `params` ({node_name: parameters}) until the plant is done.
 
     Returns (plant_exit_code, probe or None, plant_node_counters dict).
     """

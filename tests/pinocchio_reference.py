@@ -1,4 +1,5 @@
-"""Build an independent Pinocchio model of the arm from the same YAML model.
+"""
+Build an independent Pinocchio model of the arm from the same YAML model.
 
 Pinocchio knows nothing of the parallelogram: it gets the full five-joint chain (four
 revolute, one prismatic) and the caller projects with G (q5 = G q, tau = G^T tau5), as the

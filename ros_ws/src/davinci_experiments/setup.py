@@ -1,6 +1,5 @@
 """Install the davinci_experiments ament_python package."""
 
-from glob import glob
 import os
 
 from setuptools import find_packages, setup

@@ -1,4 +1,5 @@
-"""computed_torque_node: centralized computed-torque control (seed §4, eq. 42).
+"""
+computed_torque_node: centralized computed-torque control (seed §4, eq. 42).
 
 tau = n^(q, qd) + B^(q) (qdd_d - K_d (qd - qd_d) - K_p (q - q_d)), K_p = w_n^2,
 K_d = 2 zeta w_n, with B^ and n^ from the model scaled by mass_scale (the estimate).

@@ -1,4 +1,5 @@
-"""Configured controllers: gains, stability report and one compute() per sample (pure).
+"""
+Configured controllers: gains, stability report and one compute() per sample (pure).
 
 PdController and ComputedTorqueController wrap the laws of laws.py with their gains and
 the margins of their sampled loops (stability.py).  The ROS nodes and an offline closed
@@ -69,7 +70,8 @@ def _positive(value, name):
 
 
 def parse_config(values):
-    """Return a ControllerConfig from a mapping of raw parameter values.
+    """
+    Return a ControllerConfig from a mapping of raw parameter values.
 
     Missing keys keep their defaults; None or an empty list for b_max / q3_nominal_m
     means "compute" / "use the model's q3_nominal".  Raises ValueError naming the
@@ -110,7 +112,8 @@ def parse_config(values):
 
 
 def inertia_min(model, q3_nominal=None, grid=9):
-    """Return (b_min (3,), q_argmin (3, 3)): min of B_ii(q) on a grid of the joint box.
+    """
+    Return (b_min (3,), q_argmin (3, 3)): min of B_ii(q) on a grid of the joint box.
 
     The box is dynamics.inertia_search_box(model, q3_nominal), the one worst_case_inertia
     searches.  A grid of `grid` points per joint, no
@@ -169,7 +172,8 @@ class _Controller:
 
 
 class PdController(_Controller):
-    """Decentralized PD designed on the worst-case inertia (seed §3, eqs. 20 and 25).
+    """
+    Decentralized PD designed on the worst-case inertia (seed §3, eqs. 20 and 25).
 
     b_max comes from config.b_max or, when None, from dynamics.worst_case_inertia.  The
     margins are reported for the designed loop (B = B_max) and for the stiffest one
@@ -217,7 +221,8 @@ class PdController(_Controller):
 
 
 class ComputedTorqueController(_Controller):
-    """Computed torque on an estimate model.scaled(mass_scale) (seed §4, eq. 42).
+    """
+    Computed torque on an estimate model.scaled(mass_scale) (seed §4, eq. 42).
 
     The outer loop is the PD on a unit inertia; with B^ = s B its loop gain is s, so the
     margins are reported for the design (s = 1) and, if it differs, the configured s.

@@ -1,4 +1,5 @@
-"""Control laws of the seed's §3 and §4: decentralized PD and computed torque.
+"""
+Control laws of the seed's §3 and §4: decentralized PD and computed torque.
 
 Pure, stateless functions on numpy arrays (no ROS imports).  Joint order and units follow the
 model: q = (yaw rad, pitch rad, insertion m), qd in rad/s and m/s, tau in N m and N.
@@ -24,7 +25,8 @@ def natural_frequency_rad_s(natural_frequency_hz):
 
 
 def pd_gains(b_max, natural_frequency_hz, damping_ratio):
-    """Return (kp (n,), kd (n,)) of the decentralized PD, seed eq. 25.
+    """
+    Return (kp (n,), kd (n,)) of the decentralized PD, seed eq. 25.
 
     b_max: worst-case inertia diag(B_max) (n,) in kg m^2 (revolute) or kg (prismatic).
     natural_frequency_hz: f_n, scalar or (n,), in Hz (w_n = 2 pi f_n).
@@ -44,7 +46,8 @@ def pd_gains(b_max, natural_frequency_hz, damping_ratio):
 
 
 def pd(q, qd, q_d, kp, kd, qd_d=None):
-    """Return the decentralized PD torque tau (n,), seed eq. 20.
+    """
+    Return the decentralized PD torque tau (n,), seed eq. 20.
 
     q, qd: joint position (n,) [rad, m] and velocity (n,) [rad/s, m/s].
     q_d: desired position (n,).  kp, kd: gains (n,) or scalar.
@@ -59,7 +62,8 @@ def pd(q, qd, q_d, kp, kd, qd_d=None):
 
 
 def computed_torque_gains(natural_frequency_hz, damping_ratio):
-    """Return (kp, kd) of the computed-torque outer loop, seed eq. 41.
+    """
+    Return (kp, kd) of the computed-torque outer loop, seed eq. 41.
 
     natural_frequency_hz: f_n, scalar or (n,), in Hz; damping_ratio: zeta, scalar or (n,).
     kp = w_n^2 in 1/s^2 and kd = 2 zeta w_n in 1/s (gains on a unit inertia).
@@ -74,7 +78,8 @@ def computed_torque_gains(natural_frequency_hz, damping_ratio):
 
 
 def computed_torque_acceleration(q, qd, q_d, qd_d, qdd_d, kp, kd):
-    """Return the commanded acceleration u = qdd_d - kd (qd - qd_d) - kp (q - q_d) (n,).
+    """
+    Return the commanded acceleration u = qdd_d - kd (qd - qd_d) - kp (q - q_d) (n,).
 
     Seed eq. 37; with an exact model the closed loop is qdd = u.  Arrays (n,) in joint
     units; kp (1/s^2) and kd (1/s) are (n,) or scalar.
@@ -86,7 +91,8 @@ def computed_torque_acceleration(q, qd, q_d, qd_d, qdd_d, kp, kd):
 
 
 def computed_torque(model_hat, q, qd, q_d, qd_d, qdd_d, kp, kd):
-    """Return the computed-torque effort tau (3,), seed eq. 42.
+    """
+    Return the computed-torque effort tau (3,), seed eq. 42.
 
     model_hat: the controller's estimate of the arm (an ArmModel, e.g. model.scaled(s)).
     q, qd: measured position (3,) and velocity (3,); q_d, qd_d, qdd_d: reference position,
@@ -101,7 +107,8 @@ def computed_torque(model_hat, q, qd, q_d, qd_d, qdd_d, kp, kd):
 
 
 def computed_torque_split(model_hat, q, qd, q_d, qd_d, qdd_d, kp, kd):
-    """Return (tau (3,), b_hat (3, 3), n_hat (3,)): seed eq. 42 with its terms explicit.
+    """
+    Return (tau (3,), b_hat (3, 3), n_hat (3,)): seed eq. 42 with its terms explicit.
 
     Same arguments as computed_torque; tau = n_hat + b_hat u.  For analysis and tests; the
     node uses computed_torque (one recursion).

@@ -1,4 +1,5 @@
-"""Pair joint states with references by stamp (pure bookkeeping, no ROS imports).
+"""
+Pair joint states with references by stamp (pure bookkeeping, no ROS imports).
 
 Stamps are integer nanoseconds (docs/interfaces.md).  Two policies, one interface:
 
@@ -129,7 +130,8 @@ class LatestReferencePairer(_Pairer):
     """Answer every state with the newest reference at or before its stamp (real time)."""
 
     def add_state(self, t_ns, state):
-        """Return the Pair answering the state stamped t_ns, or None (stale or no reference).
+        """
+        Return the Pair answering the state stamped t_ns, or None (stale or no reference).
 
         References older than the one used are dropped; the one used is kept for the next
         states.

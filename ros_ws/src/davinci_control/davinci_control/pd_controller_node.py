@@ -1,4 +1,5 @@
-"""pd_controller_node: decentralized PD on the worst-case inertia (seed §3, eq. 20).
+"""
+pd_controller_node: decentralized PD on the worst-case inertia (seed §3, eq. 20).
 
 tau = -K_d qd - K_p (q - q_d), K_p = B_max w_n^2, K_d = 2 B_max zeta w_n.  B_max is
 computed at start-up with davinci_dynamics.dynamics.worst_case_inertia (and logged with

@@ -1,4 +1,5 @@
-"""Shared node plumbing of the two controllers: parameters, topics, pairing, diagnostics.
+"""
+Shared node plumbing of the two controllers: parameters, topics, pairing, diagnostics.
 
 A controller node subscribes `joint_states` and `reference`, pairs them by stamp
 (pairing.py: lockstep or real time) and publishes one `effort_command` per pair, stamped

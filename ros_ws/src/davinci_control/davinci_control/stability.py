@@ -1,4 +1,5 @@
-"""Discrete-time stability margins of one joint's sampled PD loop (pure, no ROS imports).
+"""
+Discrete-time stability margins of one joint's sampled PD loop (pure, no ROS imports).
 
 Each joint is treated as the double integrator B q'' = u behind a zero-order hold of
 period T: with x_k = (q_k, qd_k),
@@ -35,7 +36,8 @@ _BISECTIONS = 80
 
 @dataclass(frozen=True)
 class LoopMargins:
-    """Margins of one sampled loop.
+    """
+    Margins of one sampled loop.
 
     phase_margin_deg: smallest phase margin over the gain crossovers (deg; nan if |L|
     never reaches 1 below Nyquist).  crossover_rad_s: the gain crossover where it occurs.
@@ -67,7 +69,8 @@ class LoopMargins:
 
 
 def loop_transfer(z, kp, kd, inertia, period_s, delay_steps=0):
-    """Return L(z) of the sampled PD loop broken at the plant input (complex, z's shape).
+    """
+    Return L(z) of the sampled PD loop broken at the plant input (complex, z's shape).
 
     z: complex points; kp in N m/rad (N/m), kd in N m s/rad (N s/m), inertia B in kg m^2
     (kg), period_s T in s, delay_steps d >= 0 whole periods of extra delay.
@@ -91,7 +94,8 @@ def closed_loop_poles(kp, kd, inertia, period_s, delay_steps=0):
 
 
 def loop_margins(kp, kd, inertia, period_s, delay_steps=0):
-    """Return the LoopMargins of one joint's sampled PD loop.
+    """
+    Return the LoopMargins of one joint's sampled PD loop.
 
     kp (N m/rad or N/m) > 0, kd (N m s/rad or N s/m) > 0, inertia B (kg m^2 or kg) > 0,
     period_s T (s) > 0, delay_steps d: whole periods of extra delay (0 lockstep, 1 real time).
@@ -156,7 +160,8 @@ def loop_margins(kp, kd, inertia, period_s, delay_steps=0):
 
 def design_margins(natural_frequency_hz, damping_ratio, period_s, delay_steps=0,
                    gain_ratio=1.0):
-    """Return LoopMargins of the designed loop: unit inertia, kp = w_n^2, kd = 2 zeta w_n.
+    """
+    Return LoopMargins of the designed loop: unit inertia, kp = w_n^2, kd = 2 zeta w_n.
 
     natural_frequency_hz (Hz), damping_ratio (-), period_s (s), delay_steps (periods).
     gain_ratio: the actual loop gain over the design one, B_design / B_actual (PD on
@@ -191,7 +196,8 @@ def continuous_crossover_ratio(damping_ratio):
 
 
 def margin_warning(margins, label='', min_phase_margin_deg=DEFAULT_MIN_PHASE_MARGIN_DEG):
-    """Return a warning string if the loop is unstable or its margin is low, else None.
+    """
+    Return a warning string if the loop is unstable or its margin is low, else None.
 
     margins: a LoopMargins; label names the loop in the message (e.g. the joint);
     min_phase_margin_deg: threshold in degrees (default 30).

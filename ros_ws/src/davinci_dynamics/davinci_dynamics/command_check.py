@@ -1,4 +1,5 @@
-"""Validate effort commands before anything reaches the integrator.
+"""
+Validate effort commands before anything reaches the integrator.
 
 Every rejection has a short machine-readable reason (counted on diagnostics) and a
 human-readable message (logged, throttled, by the plant node).
@@ -34,7 +35,8 @@ def check_effort(tau):
 
 def check_command(names, effort, stamp_ns, expected_ns, joint_names, sanity_bound,
                   lockstep=True, max_age_ns=None):
-    """Return the effort (3,) of a valid command, or raise CommandError with the reason.
+    """
+    Return the effort (3,) of a valid command, or raise CommandError with the reason.
 
     names: joint names of the message (must equal joint_names, same order); effort: its
     effort values; stamp_ns: its stamp; expected_ns: the state it must answer (lockstep:

@@ -1,4 +1,5 @@
-"""Newton-Euler dynamics of the arm: B(q) qdd + C(q, qd) qd + g(q) = tau.
+"""
+Newton-Euler dynamics of the arm: B(q) qdd + C(q, qd) qd + g(q) = tau.
 
 One recursion drives everything (seed eqs. 7-17).  The five DH joints move with rates
 G qd (parallelogram coupling, design §3); the recursion runs on that 5-link chain and the
@@ -44,7 +45,8 @@ from .kinematics import _chain, _dh_rates, _floats, _forward, _ZERO3, _ZERO5
 
 
 def _configuration(model, q):
-    """Return (consts, joints, bodies, levers): what the recursion needs at configuration q.
+    """
+    Return (consts, joints, bodies, levers): what the recursion needs at configuration q.
 
     joints: from kinematics._chain; bodies[i] for link i + 1: (m, c, p_C, I) flat (13,),
     with c = R_0i r_i,Ci, p_C = o_i + c and I = (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) of
@@ -82,7 +84,8 @@ def _configuration(model, q):
 
 
 def _recursion(configuration, motions):
-    """Run the Newton-Euler recursion (seed eqs. 7-13) for motions at one configuration.
+    """
+    Run the Newton-Euler recursion (seed eqs. 7-13) for motions at one configuration.
 
     configuration: from _configuration; motions: (thd (5,), thdd (5,), a_0 (3,)) with the
     DH joint rates and accelerations and the base acceleration (minus gravity).  Return the
@@ -148,7 +151,8 @@ def _unit_columns(consts):
 
 
 def newton_euler(model, q, qd, qdd, gravity):
-    """Return actuated torques (k, 3) for k motions at configuration q (3,).
+    """
+    Return actuated torques (k, 3) for k motions at configuration q (3,).
 
     qd, qdd: (k, 3) actuated rates (rad/s, m/s) and accelerations; gravity: (k, 3) gravity
     vector per motion in m/s^2 (zeros to leave it out).  Each row of the result is
@@ -223,7 +227,8 @@ def forward_dynamics(model, q, qd, tau):
 
 
 def solve_spd3(B, rhs):
-    """Solve B x = rhs for a symmetric positive definite 3x3 B by Cholesky (no inverse).
+    """
+    Solve B x = rhs for a symmetric positive definite 3x3 B by Cholesky (no inverse).
 
     Only the lower triangle of B is read; a B that is not positive definite gives nan.
     """
@@ -292,7 +297,8 @@ class WorstCaseInertia:
 
 
 def inertia_search_box(model, q3_nominal=None):
-    """Return (lo (3,), hi (3,), fixed_q3) of the box that inertia searches cover.
+    """
+    Return (lo (3,), hi (3,), fixed_q3) of the box that inertia searches cover.
 
     A revolute joint without finite limits (or with more than a turn) is searched over one
     turn; an unbounded insertion is fixed at q3_nominal (default model.q3_nominal, the
@@ -321,7 +327,8 @@ def box_axes(lo, hi, grid):
 
 
 def worst_case_inertia(model, q3_nominal=None, grid=9, refine=40):
-    """Return B_max,ii = max of B_ii(q) over the joint-limit box, and where it is reached.
+    """
+    Return B_max,ii = max of B_ii(q) over the joint-limit box, and where it is reached.
 
     The box is inertia_search_box(model, q3_nominal).  The search is a grid of `grid`
     points per joint followed by a shrinking coordinate search (`refine` rounds) from the

@@ -1,4 +1,5 @@
-"""Kinematics of the five-frame DH chain driven by q = (yaw, pitch, insertion).
+"""
+Kinematics of the five-frame DH chain driven by q = (yaw, pitch, insertion).
 
 Standard DH, T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), with the parallelogram
 constraints of the seed's Table 4: the DH joint values are affine in q, and the DH joint
@@ -46,7 +47,8 @@ def dh_joint_values(model, q):
 
 
 class _Constants:
-    """The model's constant data (model.dh, gravity) as Python floats, built once per model.
+    """
+    The model's constant data (model.dh, gravity) as Python floats, built once per model.
 
     rows: per DH row (G row (3,), revolute, theta0, d0, a, cos alpha, sin alpha);
     G_rows (5 x 3) and G_cols (3 x 5) of the coupling; revolute (5,); gravity (3,) in
@@ -99,7 +101,8 @@ def _floats(x):
 
 
 def _chain(model, q):
-    """Return (consts, axes, origins, joints) of the DH chain at q (3,), in Python floats.
+    """
+    Return (consts, axes, origins, joints) of the DH chain at q (3,), in Python floats.
 
     axes[i] = (x, y, z) (9,): the base-frame axes of DH frame i + 1 (the columns of R_0,i+1);
     origins[i] (3,): origin o_i, i = 0..5; joints[i] = (revolute, z_i (3), o_i+1 - o_i (3)):
@@ -177,7 +180,8 @@ def tip_pose(model, q):
 
 
 def tip_jacobian(model, q):
-    """Return the geometric tip Jacobian J (3, 3) with p_dot = J qd, built from the DH chain.
+    """
+    Return the geometric tip Jacobian J (3, 3) with p_dot = J qd, built from the DH chain.
 
     DH joint i moves the tip by z_{i-1} x (o_5 - o_{i-1}) per unit rate when revolute and by
     z_{i-1} when prismatic; the DH rates are G qd.
@@ -208,7 +212,8 @@ def _project_columns(cols, G_cols):
 
 
 def _forward(joints, thd, thdd, base_acc, start=0):
-    """Run the Newton-Euler forward recursion for one motion (seed eqs. 7-9), base frame.
+    """
+    Run the Newton-Euler forward recursion for one motion (seed eqs. 7-9), base frame.
 
     joints: from _chain; thd, thdd (5,): DH joint rates and accelerations; base_acc (3,):
     linear acceleration of the base (minus gravity to include gravity).  Links before
@@ -267,7 +272,8 @@ def _dh_rates(G_rows, qd):
 
 
 def forward_pass(model, R, o, qd, qdd, base_acc):
-    """Run the Newton-Euler forward recursion for k motions at one configuration.
+    """
+    Run the Newton-Euler forward recursion for k motions at one configuration.
 
     Parameters: R (5, 3, 3), o (6, 3) from frames(); qd, qdd (k, 3) actuated rates and
     accelerations; base_acc (k, 3) linear acceleration of the base (minus gravity to
@@ -300,7 +306,8 @@ def manipulability(model, q):
 
 
 def singularity_margins(model, q):
-    """Return (insertion m, |cos pitch|): the two factors of det J_tip = q3^2 cos q2.
+    """
+    Return (insertion m, |cos pitch|): the two factors of det J_tip = q3^2 cos q2.
 
     The arm is singular at q3 = 0 (tip at the remote centre of motion) and at cos q2 = 0
     (instrument along the yaw axis); each margin is checked against its own threshold.
@@ -309,7 +316,8 @@ def singularity_margins(model, q):
 
 
 def inverse_kinematics(model, p, q_near=None, tol=1e-9):
-    """Return q (3,) placing the tip at p (3,) m, in the branch q3 > 0, |q2| < pi/2.
+    """
+    Return q (3,) placing the tip at p (3,) m, in the branch q3 > 0, |q2| < pi/2.
 
     Closed form from p = q3 (-cos q1 cos q2, -sin q1 cos q2, sin q2).  When q_near (3,)
     is given, q1 is taken on the 2 pi branch nearest q_near[0] (continuity along a path).

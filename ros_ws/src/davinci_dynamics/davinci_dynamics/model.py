@@ -1,4 +1,5 @@
-"""Load and validate the arm model: one YAML file in SI units, one frozen dataclass.
+"""
+Load and validate the arm model: one YAML file in SI units, one frozen dataclass.
 
 The model holds everything the algorithms need: DH geometry constants (e, b, sigma,
 gamma), the five links' inertial parameters, gravity, joint names and limits.  It is
@@ -25,7 +26,8 @@ class ModelError(ValueError):
 
 @dataclass(frozen=True)
 class Link:
-    """Inertial parameters of one link, expressed in its DH frame i.
+    """
+    Inertial parameters of one link, expressed in its DH frame i.
 
     mass in kg; com (3,) in m from the frame-i origin; inertia (3, 3) in kg m^2 about the
     COM with the axes of frame i.
@@ -106,7 +108,8 @@ def model_path(preset):
 
 
 def load_model(source='default'):
-    """Load and validate a model from a preset name or a YAML file path.
+    """
+    Load and validate a model from a preset name or a YAML file path.
 
     Raises ModelError naming the file, the key and the link on any invalid input.
     """
@@ -209,7 +212,8 @@ def check_inertia(inertia, label):
 
 
 def _derive(model):
-    """Precompute the constant DH data of the 5-link chain (design §3, seed Table 4).
+    """
+    Precompute the constant DH data of the 5-link chain (design §3, seed Table 4).
 
     theta_i = G_theta q + theta0, d_i = G_d q + d0 per DH row; G (5, 3) maps actuated rates
     to DH joint rates (rows e1, e2, -e2, e2, e3).
@@ -228,10 +232,10 @@ def _derive(model):
     masses = np.array([lk.mass for lk in model.links])
     coms = np.array([lk.com for lk in model.links])
     inertias = np.array([lk.inertia for lk in model.links])
-    return {key: _frozen(val) for key, val in dict(
-        theta0=theta0, d0=d0, a=a, alpha=alpha, G=coupling, revolute=revolute,
-        cos_alpha=np.cos(alpha), sin_alpha=np.sin(alpha),
-        masses=masses, coms=coms, inertias=inertias).items()}
+    arrays = {'theta0': theta0, 'd0': d0, 'a': a, 'alpha': alpha, 'G': coupling,
+              'revolute': revolute, 'cos_alpha': np.cos(alpha), 'sin_alpha': np.sin(alpha),
+              'masses': masses, 'coms': coms, 'inertias': inertias}
+    return {key: _frozen(val) for key, val in arrays.items()}
 
 
 def _frozen(array):

@@ -6,16 +6,16 @@ import sys
 import numpy as np
 
 from .dynamics import gravity_torques, mass_matrix, worst_case_inertia
-from .model import ModelError, load_model
+from .model import load_model, ModelError
 
 SEED_B_MAX = np.array([21.93, 0.68, 3.0])
 SEED_REASONS = (
     'The seed never states e, b, sigma, gamma (they came from an earlier assignment); this '
     'model derives them from its own COM table (e = 0.30 m, b = 0.25 m, b sin(gamma) = '
-    '0.10 m, sigma = pi), so every lever arm of B_11 and B_22 differs from the seed\'s.',
-    'The seed\'s link-1 inertia has a minus sign on its first entry (not physical); this '
+    "0.10 m, sigma = pi), so every lever arm of B_11 and B_22 differs from the seed's.",
+    "The seed's link-1 inertia has a minus sign on its first entry (not physical); this "
     'model uses the positive value.',
-    'Link 5\'s COM is 0.5 m behind the tip (seed Table 1): at the seed\'s q3 = 0.5 m it sits '
+    "Link 5's COM is 0.5 m behind the tip (seed Table 1): at the seed's q3 = 0.5 m it sits "
     'on the remote centre of motion, so link 5 adds only its own rotational inertia to '
     'B_11 and B_22; B_33 = m5 = 3 kg is geometry-free and matches exactly.',
 )
@@ -38,7 +38,7 @@ def report(model, q3_nominal=None):
     for i, name in enumerate(model.joint_names):
         lines.append(f'{name:<10} {wc.b_max[i]:>12.4f} {SEED_B_MAX[i]:>8.2f} '
                      f'{wc.b_max[i] / SEED_B_MAX[i]:>8.3f}')
-    lines += ['', 'why the values differ from the seed\'s (21.93, 0.68, 3):']
+    lines += ['', "why the values differ from the seed's (21.93, 0.68, 3):"]
     lines += [f'  - {r}' for r in SEED_REASONS]
     return '\n'.join(lines)
 

@@ -1,4 +1,5 @@
-"""The simulated arm: fixed-step integration of the forward dynamics with the effort held.
+"""
+The simulated arm: fixed-step integration of the forward dynamics with the effort held.
 
 `Plant.step(tau)` integrates one control period [t_k, t_k+1] with RK4 and `substeps`
 sub-steps, the effort held constant (zero-order hold).  Around the rigid-body model it adds
@@ -22,7 +23,7 @@ import math
 
 import numpy as np
 
-from .command_check import CommandError, check_effort
+from .command_check import check_effort, CommandError
 from .dynamics import forward_dynamics, kinetic_energy, potential_energy
 
 
@@ -117,7 +118,8 @@ class Plant:
         return self.q.copy(), self.qd.copy()
 
     def measure(self):
-        """Return the measured (q, qd) at the current step: true state plus seeded noise.
+        """
+        Return the measured (q, qd) at the current step: true state plus seeded noise.
 
         The noise is drawn once per step, so calling this again before step() returns the
         same values (a republished state is the same state).
@@ -132,7 +134,7 @@ class Plant:
         return self._measured[1].copy(), self._measured[2].copy()
 
     def energy(self):
-        """Return the total mechanical energy (kinetic + potential) in J."""
+        """Return the total mechanical energy, kinetic plus potential, in J."""
         return kinetic_energy(self.model, self.q, self.qd) + potential_energy(self.model, self.q)
 
     def engage_brake(self):
@@ -145,7 +147,8 @@ class Plant:
         self.braked = False
 
     def step(self, tau):
-        """Integrate [t_k, t_k+1] with tau (3,) held; return the StepResult.
+        """
+        Integrate [t_k, t_k+1] with tau (3,) held; return the StepResult.
 
         Raises CommandError (nothing integrated) for an effort that is not three finite
         numbers: a bad command never reaches the integrator.

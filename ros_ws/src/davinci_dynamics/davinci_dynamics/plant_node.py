@@ -1,4 +1,5 @@
-"""plant_node: integrate the arm and publish its state, in lockstep or in real time.
+"""
+plant_node: integrate the arm and publish its state, in lockstep or in real time.
 
 Thin wrapper over davinci_dynamics.plant.Plant; the protocol is docs/interfaces.md.
 Lockstep: publish state t_k, wait for the effort command stamped t_k, integrate, repeat;
@@ -19,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from . import ros_interfaces as ri
-from .command_check import CommandError, REASONS, check_command
+from .command_check import check_command, CommandError, REASONS
 from .kinematics import tip_pose
 from .model import load_model
 from .plant import Plant, PlantConfig

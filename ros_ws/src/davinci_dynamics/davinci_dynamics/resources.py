@@ -5,7 +5,8 @@ from pathlib import Path
 
 
 def config_dir(package, subdir, module_file):
-    """Return share/<package>/config/<subdir>, or <source>/config/<subdir> without an index.
+    """
+    Return share/<package>/config/<subdir>, or <source>/config/<subdir> without an index.
 
     module_file: __file__ of a module of that package (its parent's parent is the source
     package root, as in a --symlink-install build or a plain checkout).

@@ -1,4 +1,5 @@
-"""Topic names, QoS profiles and message conversions shared by every node of the graph.
+"""
+Topic names, QoS profiles and message conversions shared by every node of the graph.
 
 This is the one place that knows how arrays map onto messages, so that the plant,
 the controllers, the trajectory node and the recorder agree bit for bit.  It imports
@@ -10,8 +11,8 @@ nanoseconds; pure code receives t = stamp_ns * 1e-9 (a float computed the same w
 everywhere, so that the offline closed loop reproduces the ROS graph exactly).
 """
 
-import numpy as np
 from builtin_interfaces.msg import Duration, Time
+import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint

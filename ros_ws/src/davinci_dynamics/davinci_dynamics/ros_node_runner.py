@@ -1,4 +1,5 @@
-"""Run one node as a process: context, executor loop, signals, clean shutdown, exit code.
+"""
+Run one node as a process: context, executor loop, signals, clean shutdown, exit code.
 
 Uses the EventsExecutor in a spin_once loop (plain spin() of that executor busy-waits on
 this platform).  SIGINT and SIGTERM only set a stop flag that the loop checks between
@@ -19,7 +20,8 @@ from rclpy.experimental import EventsExecutor
 
 
 def spin_until_done(node, executor, context, stop=None, poll_s=0.05, linger_s=0.3):
-    """Spin executor until node.done is set, stop (an Event) is set or the context ends.
+    """
+    Spin executor until node.done is set, stop (an Event) is set or the context ends.
 
     After node.done, keep spinning for linger_s so that reliable messages published last
     (the final state, diagnostics) reach their subscribers before the node is destroyed.
@@ -35,7 +37,8 @@ def spin_until_done(node, executor, context, stop=None, poll_s=0.05, linger_s=0.
 
 
 def run_node(node_class, args=None, stop=None):
-    """Create node_class(context=...), spin it, shut down; return the process exit code.
+    """
+    Create node_class(context=...), spin it, shut down; return the process exit code.
 
     stop: a threading.Event that ends the loop (set by the signal handlers of main_for).
     """
@@ -68,7 +71,8 @@ def run_node(node_class, args=None, stop=None):
 
 
 def main_for(node_class):
-    """Return a console-script main() that runs node_class and exits with its code.
+    """
+    Return a console-script main() that runs node_class and exits with its code.
 
     rclpy installs no signal handlers for a non-default context, and a shell starts
     background jobs with SIGINT ignored: SIGINT and SIGTERM are both installed here and

@@ -1,4 +1,5 @@
-"""Analyse recorded runs: ``davinci-analyze BAG [BAG...] --out DIR``.
+"""
+Analyse recorded runs: ``davinci-analyze BAG [BAG...] --out DIR``.
 
 Writes ``DIR/metrics.json``, ``DIR/metrics.md`` and, per run, ``DIR/<run>/*.png``
 (joint errors, velocity errors, efforts, 3-D tip path); with several bags also the
@@ -79,7 +80,8 @@ def markdown(results):
 
 
 def analyze(bags, out, namespace=None, figures=True):
-    """Read, measure and plot ``bags`` into directory ``out``; return the results list.
+    """
+    Read, measure and plot ``bags`` into directory ``out``; return the results list.
 
     Raises BagReadError naming the first bad bag (nothing is written then).
     """

@@ -1,4 +1,5 @@
-"""Read a recorded run from a rosbag2 bag into numpy arrays; pure (rosbags, no rclpy).
+"""
+Read a recorded run from a rosbag2 bag into numpy arrays; pure (rosbags, no rclpy).
 
 Topics are found by their last name component (``joint_states``, ``reference``, ...), so
 a namespaced bag (``/arm1/joint_states``) reads the same; with several namespaces in one
@@ -27,7 +28,8 @@ class BagReadError(ValueError):
 
 @dataclass
 class RunData:
-    """One run read from a bag; times in s (stamp_ns * 1e-9), arrays of shape (N, n_joints).
+    """
+    One run read from a bag; times in s (stamp_ns * 1e-9), arrays of shape (N, n_joints).
 
     ``t``, ``q`` (rad, m), ``qd`` (rad/s, m/s), ``effort`` (effort applied, N·m, N),
     ``q_d``, ``qd_d``, ``qdd_d`` are aligned (stamps in both joint_states and reference).

@@ -1,4 +1,5 @@
-"""Write rosbag2 bags (version 9) as a sequence of closed storage files; pure, no rclpy.
+"""
+Write rosbag2 bags (version 9) as a sequence of closed storage files; pure, no rclpy.
 
 Bag layout written by :class:`SegmentedBagWriter` (see docs/recording.md)::
 
@@ -119,7 +120,8 @@ def stamp_kind(msgtype, typestore=None):
 
 
 def cdr_stamp_ns(data):
-    """Return the leading builtin_interfaces/Time of a CDR message as integer nanoseconds.
+    """
+    Return the leading builtin_interfaces/Time of a CDR message as integer nanoseconds.
 
     Valid for STAMP_HEADER and STAMP_TIME types: the stamp (int32 sec, uint32 nanosec)
     directly follows the 4-byte encapsulation header.
@@ -151,7 +153,8 @@ class FileRecord:
 
 
 def bag_metadata(storage, files, topics, custom_data=None):
-    """Return the rosbag2 metadata.yaml dictionary (version 9) of a multi-file bag.
+    """
+    Return the rosbag2 metadata.yaml dictionary (version 9) of a multi-file bag.
 
     ``files`` is a list of FileRecord in order, ``topics`` a list of TopicRecord whose
     ``count`` is the total over all files, ``custom_data`` a str -> str dict.
@@ -229,7 +232,8 @@ class BagWriteError(RuntimeError):
 
 
 class SegmentedBagWriter:
-    """Write a rosbag2 bag as closed storage files of ``roll_period_ns`` simulated time each.
+    """
+    Write a rosbag2 bag as closed storage files of ``roll_period_ns`` simulated time each.
 
     Use ``open()``, ``add_topic()``, ``write()`` (cheap: one storage record), ``close()``.
     Closing an MCAP segment (summary, file move, metadata.yaml) runs on one background
@@ -299,7 +303,8 @@ class SegmentedBagWriter:
     # -- write path -------------------------------------------------------------------
 
     def write(self, index, timestamp_ns, data, clock_ns=None):
-        """Write raw CDR ``data`` of topic ``index`` with bag timestamp ``timestamp_ns``.
+        """
+        Write raw CDR ``data`` of topic ``index`` with bag timestamp ``timestamp_ns``.
 
         The roll decision uses ``clock_ns`` (simulation time) when given, else the
         timestamp: once it reaches the end of the current segment a new one starts.
@@ -401,7 +406,8 @@ class SegmentedBagWriter:
                                                    self.custom_data))
 
     def abandon(self):
-        """Stop without closing the current segment, leaving what a SIGKILL would leave.
+        """
+        Stop without closing the current segment, leaving what a SIGKILL would leave.
 
         Pending segment closes finish; the current segment's bytes already handed to its
         file are flushed to the OS and the file stays in its staging directory, as after

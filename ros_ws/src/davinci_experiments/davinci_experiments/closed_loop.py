@@ -1,4 +1,5 @@
-"""Offline closed loop: the same plant, control law and reference as the ROS graph, no ROS.
+"""
+Offline closed loop: the same plant, control law and reference as the ROS graph, no ROS.
 
 `simulate` runs exactly the lockstep protocol of docs/interfaces.md in one process: at
 each t_k = k * period_ns the controller sees the measured state and the reference sampled
@@ -8,9 +9,8 @@ lockstep graph must reproduce it to the last bit (tests/test_lockstep_offline.py
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from davinci_dynamics.kinematics import tip_position
+import numpy as np
 
 
 @dataclass
@@ -35,7 +35,8 @@ class Run:
 
 
 def simulate(plant, controller, reference, duration_s):
-    """Run the closed loop for duration_s and return a Run.
+    """
+    Run the closed loop for duration_s and return a Run.
 
     plant: davinci_dynamics.plant.Plant at its initial state; controller: an object with
     compute(q, qd, q_d, qd_d, qdd_d) -> tau (3,); reference: an object with

@@ -1,4 +1,5 @@
-"""Tracking metrics of a recorded run; pure numpy.
+"""
+Tracking metrics of a recorded run; pure numpy.
 
 Conventions: errors are desired minus actual (e = q_d − q, ė = q̇_d − q̇), in rad, rad/s
 for the revolute joints and m, m/s for the insertion.  Step metrics are defined only for
@@ -35,7 +36,8 @@ def constant_tail_start(r, atol=1e-12, rtol=1e-9):
 
 
 def step_segment(t, y, r, min_tail_fraction=0.2, min_amplitude=1e-6):
-    """Return (c, amplitude) when joint (t, y, r) (N,) is step-like, else None.
+    """
+    Return (c, amplitude) when joint (t, y, r) (N,) is step-like, else None.
 
     Step-like: the reference is constant from index c to the end, that tail covers at
     least ``min_tail_fraction`` of the run, the step amplitude A = r_final − y(t_c) is at
@@ -58,7 +60,8 @@ def step_segment(t, y, r, min_tail_fraction=0.2, min_amplitude=1e-6):
 
 
 def step_metrics(t, y, r, band=SETTLING_BAND):
-    """Return overshoot (%), settling time (s) and steady-state error of a step-like joint.
+    """
+    Return overshoot (%), settling time (s) and steady-state error of a step-like joint.
 
     ``t``, ``y`` (actual), ``r`` (reference) have shape (N,).  Overshoot is the largest
     excursion beyond the final reference as a percentage of the step amplitude |A|
@@ -149,7 +152,8 @@ def _parse_count(text, n):
 
 
 def plant_saturation(diagnostics, n):
-    """Return (total, per-joint or None) from the plant's last ``saturation_count``, or None.
+    """
+    Return (total, per-joint or None) from the plant's last ``saturation_count``, or None.
 
     ``diagnostics`` maps status name -> {'hardware_id', 'values'}; a status whose name or
     hardware id contains 'plant' is preferred over any other status with the key.

@@ -1,4 +1,5 @@
-"""Figures of recorded runs (matplotlib, Agg backend); pure, no rclpy.
+"""
+Figures of recorded runs (matplotlib, Agg backend); pure, no rclpy.
 
 Each function takes a list of RunData (one run, or several to overlay) and a PNG path.
 """

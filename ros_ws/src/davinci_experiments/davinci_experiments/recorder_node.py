@@ -1,4 +1,5 @@
-"""Record topics of the graph into a rosbag2 bag (MCAP or sqlite3) from raw CDR.
+"""
+Record topics of the graph into a rosbag2 bag (MCAP or sqlite3) from raw CDR.
 
 Every subscription is ``raw=True``: the serialized bytes go to the bag unchanged.  The
 bag timestamp of a message is its simulation time, so two identical lockstep runs give

@@ -1,4 +1,5 @@
-"""Rebuild a readable rosbag2 bag after the recorder was killed (``davinci-bag-recover BAG``).
+"""
+Rebuild a readable rosbag2 bag after the recorder was killed (``davinci-bag-recover BAG``).
 
 The equivalent of ``ros2 bag reindex`` for the bags of ``bag_writer.SegmentedBagWriter``
 (and for any single-directory rosbag2 bag with MCAP or sqlite3 storage files):
@@ -80,7 +81,8 @@ def _readable(path):
 
 
 def salvage_mcap(source, target):
-    """Rewrite the readable messages of a (truncated) MCAP ``source`` into ``target``.
+    """
+    Rewrite the readable messages of a (truncated) MCAP ``source`` into ``target``.
 
     ``target`` is the storage file path ``DIR/NAME.mcap`` to create; returns the number
     of messages salvaged (0: nothing written).
@@ -142,7 +144,8 @@ def _type_hash(store, msgtype, msgdef):
 
 
 def salvage_sqlite3(source, target):
-    """Keep an sqlite3 segment if its committed state holds messages; return their number.
+    """
+    Keep an sqlite3 segment if its committed state holds messages; return their number.
 
     Opening it read-write lets SQLite roll back the transaction the kill interrupted.
     """
@@ -183,7 +186,8 @@ def _old_custom_data(bag):
 
 
 def recover_bag(bag, log=print):
-    """Rebuild ``bag``/metadata.yaml from its storage files; return the metadata dict.
+    """
+    Rebuild ``bag``/metadata.yaml from its storage files; return the metadata dict.
 
     Raises RecoverError when ``bag`` is not a directory or holds no readable file.
     """

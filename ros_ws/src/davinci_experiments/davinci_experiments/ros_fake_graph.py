@@ -1,4 +1,5 @@
-"""A node publishing the graph's topics with deterministic content, for tests and benchmarks.
+"""
+A node publishing the graph's topics with deterministic content, for tests and benchmarks.
 
 It stands in for plant, trajectory and controller when exercising the recorder: every
 message of step k is a pure function of k (stamp t_k = k * period_ns), published with
@@ -23,7 +24,8 @@ STEP_TOPICS = ('/clock', 'joint_states', 'tip_pose', 'reference', 'reference_pos
 
 
 class FakeGraphPublisher(Node):
-    """Publish the graph's topics as pure functions of the step index.
+    """
+    Publish the graph's topics as pure functions of the step index.
 
     /clock, joint_states, tip_pose, reference, reference_pose, effort_command and
     diagnostics per step; the latched reference_path once.

@@ -1,4 +1,5 @@
-"""One run's configuration: from a few study-level choices to every node's parameters.
+"""
+One run's configuration: from a few study-level choices to every node's parameters.
 
 `scripts/run_sim.sh` calls `python -m davinci_experiments.run_config ... --out DIR`, which
 writes DIR/params/<node>.yaml (keyed `<node_name>: ros__parameters:`) and DIR/run.json.
@@ -13,9 +14,7 @@ import math
 from pathlib import Path
 import sys
 
-import yaml
-
-from davinci_control.controllers import ComputedTorqueController, PdController, parse_config
+from davinci_control.controllers import ComputedTorqueController, parse_config, PdController
 from davinci_dynamics.model import load_model
 from davinci_dynamics.plant import Plant
 from davinci_dynamics.plant_node import PARAMETERS as PLANT_PARAMETERS
@@ -23,6 +22,7 @@ from davinci_dynamics.plant_node import PlantConfig
 from davinci_trajectory.reference import build_reference
 from davinci_trajectory.trajectory_node import PARAMETERS as TRAJECTORY_PARAMETERS
 from davinci_trajectory.trajectory_node import reference_config_from_parameters
+import yaml
 
 CONTROLLER_NODES = {'pd': 'pd_controller_node', 'ct': 'computed_torque_node'}
 VERSION = '0.1.0'

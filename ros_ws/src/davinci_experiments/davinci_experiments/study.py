@@ -1,4 +1,5 @@
-"""Run the seed's study through the ROS graph, record every run, analyse, write report.md.
+"""
+Run the seed's study through the ROS graph, record every run, analyse, write report.md.
 
 Groups (seed §3.1, §4.1, §5.1): `pd_step` (PD unit step at 40, 50, 100 Hz, zeta = 1, seed
 preset), `ct_regulation` (computed torque to q_d = 0 from an offset start, mass mismatch
@@ -104,7 +105,7 @@ def _joint(m, joint, key):
 
 def conclusions(metrics):
     """Return Markdown lines setting each seed conclusion beside what this study measured."""
-    lines = ['## The seed\'s conclusions beside this study', '']
+    lines = ["## The seed's conclusions beside this study", '']
 
     def have(*names):
         return all(n in metrics for n in names)
@@ -115,13 +116,13 @@ def conclusions(metrics):
         over = {w: max((j['overshoot_pct'] or 0.0) for j in
                        metrics[f'pd_step_{w}hz']['joints'].values()) for w in (40, 50, 100)}
         best = min(rms, key=rms.get)
-        lines += [f'* **Best ω_n (seed: 50 Hz for both controllers).** PD unit step, worst-joint '
-                  f'RMS error: ' + ', '.join(f'{w} Hz {rms[w]:.4g}' for w in rms)
+        lines += ['* **Best ω_n (seed: 50 Hz for both controllers).** PD unit step, worst-joint '
+                  'RMS error: ' + ', '.join(f'{w} Hz {rms[w]:.4g}' for w in rms)
                   + '; largest overshoot: ' + ', '.join(f'{w} Hz {over[w]:.3g} %' for w in over)
                   + f'. Lowest RMS error here: {best} Hz. These runs are lockstep: the '
                   'controller answers within the period, and the discrete loop at 100 Hz keeps '
                   'a phase margin of 39.6° (controller start-up report); with one period of '
-                  'delay, as in real time, it has none. The seed does not describe its loop\'s '
+                  "delay, as in real time, it has none. The seed does not describe its loop's "
                   'sampling or delay, so whether that explains its preference for 50 Hz cannot '
                   'be checked from the seed.']
     sut = {k: m for k, m in metrics.items() if m['group'] in ('suture', 'main')
@@ -175,7 +176,7 @@ def conclusions(metrics):
                   f't_f in {better} of {len(mono)} series: ' + '; '.join(
                       f'{b} {c}: ' + ', '.join(f't_f {t:g} s {v[t]:.3g} m' for t in sorted(v))
                       for (b, c), v in mono[:4]) + ('; ...' if len(mono) > 4 else '') + '.']
-    lines += ['', 'Differences from the seed\'s numbers also come from the model: the seed never '
+    lines += ['', "Differences from the seed's numbers also come from the model: the seed never "
               'gave e, b, σ, γ, so this model derives them from its COM table (README, '
               '"Worst-case inertia against the seed"), and its B_max differs.']
     return lines

@@ -1,4 +1,5 @@
-"""Write synthetic run bags (the graph's topics from arrays) for tests and examples; pure.
+"""
+Write synthetic run bags (the graph's topics from arrays) for tests and examples; pure.
 
 Messages are serialized with the rosbags Jazzy typestore (``serialize_cdr``, numpy arrays
 for float64[] fields) and written with :class:`SegmentedBagWriter`, i.e. exactly the
@@ -90,7 +91,8 @@ class MessageFactory:
 def write_run_bag(path, t_ns, q, qd, effort, q_d, qd_d=None, qdd_d=None, *, p_tip=None,
                   p_ref=None, diagnostics=(), custom_data=None, storage='mcap',
                   roll_period_ns=2 * NS_PER_S, namespace=''):
-    """Write a synthetic run bag at ``path`` with the graph's topics; return the path.
+    """
+    Write a synthetic run bag at ``path`` with the graph's topics; return the path.
 
     ``t_ns`` (N,) int ns; ``q``, ``qd``, ``effort``, ``q_d``, ``qd_d``, ``qdd_d`` (N, 3);
     ``p_tip``, ``p_ref`` (N, 3) m or None; ``diagnostics`` a sequence of

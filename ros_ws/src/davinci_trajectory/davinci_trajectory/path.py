@@ -1,4 +1,5 @@
-"""The suture path of seed §5: six sub-paths in the path frame alpha, and their placement.
+"""
+The suture path of seed §5: six sub-paths in the path frame alpha, and their placement.
 
 Sub-paths (seed eqs. 43-52), with D = sqrt(L^2 + 4 rho^2) and theta = u / rho for the
 local arc length u of each sub-path:
@@ -56,7 +57,8 @@ def vee(skew):
 
 @dataclass(frozen=True)
 class PathPoint:
-    """Everything known about the path at one s (path frame alpha, metres).
+    """
+    Everything known about the path at one s (path frame alpha, metres).
 
     r, dr, ddr (3,): position, dr/ds (unit tangent), d2r/ds2 (1/m); R, dR (3, 3):
     orientation and dR/ds (1/m); index: 0-based sub-path; u: local arc length (m).
@@ -143,7 +145,8 @@ class Corner:
 
 
 class SuturePath:
-    """The six-sub-path suture of seed eqs. 43-52 in its own frame alpha.
+    """
+    The six-sub-path suture of seed eqs. 43-52 in its own frame alpha.
 
     Parameters: L (m) the stitch spacing along y, rho (m) the semicircle radius.
     """
@@ -185,7 +188,8 @@ class SuturePath:
         return np.array(self._starts[1:-1])
 
     def locate(self, s):
-        """Return (index 0..5, local u in m) for a global s, clamped to [0, length].
+        """
+        Return (index 0..5, local u in m) for a global s, clamped to [0, length].
 
         A junction belongs to the sub-path that starts there (the end of the path to the
         last sub-path).
@@ -209,7 +213,8 @@ class SuturePath:
         return self.evaluate(s).r
 
     def corners(self, threshold_rad=CORNER_ANGLE_RAD):
-        """Return the junctions whose tangent turns by more than threshold_rad (tuple of Corner).
+        """
+        Return the junctions whose tangent turns by more than threshold_rad (tuple of Corner).
 
         The angle is between the unit tangent leaving sub-path i at its end and the unit
         tangent entering sub-path i + 1 at its start, from the geometry above.

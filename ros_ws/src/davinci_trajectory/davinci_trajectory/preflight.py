@@ -1,4 +1,5 @@
-"""Pre-flight check of a reference: joint limits, singularity margins and joint speeds.
+"""
+Pre-flight check of a reference: joint limits, singularity margins and joint speeds.
 
 The whole path is sampled densely in s (configuration checks: reachability, joint limits,
 distance to both singularities) and in t (joint speeds against the model's qd_max).
@@ -117,7 +118,8 @@ def _check_step(reference, min_insertion_m, min_cos_pitch):
 
 def preflight(reference, min_insertion_m=0.0, min_cos_pitch=0.0, samples=4001,
               check_velocity=True):
-    """Check reference densely; return a PreflightReport or raise PreflightError.
+    """
+    Check reference densely; return a PreflightReport or raise PreflightError.
 
     samples: number of samples in s (configurations) and in t (joint speeds), junctions
     and rest times included.  Unreachable samples (IK raises) count as violations.

@@ -1,4 +1,5 @@
-"""Joint-space references q_d(t), qd_d(t), qdd_d(t) for the suture path and for steps.
+"""
+Joint-space references q_d(t), qd_d(t), qdd_d(t) for the suture path and for steps.
 
 Suture (seed §5): s(t) from a time law, p_d = p_alpha + R_alpha r(s),
 p_dot_d = R_alpha r'(s) s_dot, p_ddot_d = R_alpha (r''(s) s_dot^2 + r'(s) s_ddot); then
@@ -37,7 +38,8 @@ def path_dir():
 
 
 def load_path_file(source):
-    """Return the path geometry dict (name, L, rho, R_alpha, p_alpha, source) of a preset/file.
+    """
+    Return the path geometry dict (name, L, rho, R_alpha, p_alpha, source) of a preset/file.
 
     source is a preset name ('default', 'seed') or a path to a YAML file with the keys
     L (m), rho (m), R_alpha (3x3), p_alpha (3, m) and optionally name.
@@ -96,7 +98,8 @@ def _matrix(key, value, shape, allow_none=False):
 
 @dataclass(frozen=True)
 class ReferenceConfig:
-    """Configuration of a reference (SI units; None path fields come from the preset/file).
+    """
+    Configuration of a reference (SI units; None path fields come from the preset/file).
 
     kind: 'suture' | 'step'; path_preset: 'default' | 'seed'; path_file: a YAML path file
     (overrides path_preset when not empty); L, rho (m), R_alpha (3x3), p_alpha (3, m):
@@ -290,7 +293,8 @@ class SutureReference:
         return float(np.interp(s, self._unwrap.s, self._unwrap.yaw))
 
     def configuration(self, s):
-        """Return q (3,) placing the tip at p(s); raises kinematics.UnreachableError if singular.
+        """
+        Return q (3,) placing the tip at p(s); raises kinematics.UnreachableError if singular.
 
         Joint limits are not enforced here (the pre-flight check does that).
         """
@@ -339,7 +343,8 @@ class SutureReference:
 
 
 def build_reference(model, config):
-    """Return the Reference (SutureReference | StepReference) that config describes.
+    """
+    Return the Reference (SutureReference | StepReference) that config describes.
 
     Raises ConfigError (bad keys or files) or a ValueError of the path/time law.
     """

@@ -1,4 +1,5 @@
-"""Time laws s(t) along a path: the seed's single cubic and a cubic that rests at corners.
+"""
+Time laws s(t) along a path: the seed's single cubic and a cubic that rests at corners.
 
 Every law maps time t (s) to (s, s_dot, s_ddot) in (m, m/s, m/s^2), starts at rest at
 s = 0 for t <= 0 and holds s = length at rest for t >= t_f.  Pure Python; no ROS.
@@ -20,7 +21,8 @@ def _positive(name, value):
 
 
 def cubic_rest_to_rest(delta, duration, t):
-    """Return (s, s_dot, s_ddot) of the cubic from 0 to delta in duration, at 0 <= t <= duration.
+    """
+    Return (s, s_dot, s_ddot) of the cubic from 0 to delta in duration, at 0 <= t <= duration.
 
     s = delta (3 tau^2 - 2 tau^3), tau = t / duration (seed eqs. 59-60 with s_0 = 0).
     """
@@ -44,7 +46,8 @@ class _RestToRest:
 
 
 class CubicTimeLaw(_RestToRest):
-    """One cubic s(t) over the whole length (seed eqs. 59-60, and s_ddot).
+    """
+    One cubic s(t) over the whole length (seed eqs. 59-60, and s_ddot).
 
     Peak speed 1.5 length / t_f at t_f / 2.  The path's corners are crossed at speed.
     """
@@ -61,7 +64,8 @@ class CubicTimeLaw(_RestToRest):
 
 
 class RestAtCornersTimeLaw(_RestToRest):
-    """A rest-to-rest cubic on each stretch between corners, durations proportional to length.
+    """
+    A rest-to-rest cubic on each stretch between corners, durations proportional to length.
 
     breakpoints: increasing s values (m) from 0 to the length, the corners in between.
     Stretch j of length l_j lasts t_f l_j / length, so every stretch reaches the same

@@ -1,4 +1,5 @@
-"""ROS 2 node publishing the joint reference for every /clock tick (lockstep protocol).
+"""
+ROS 2 node publishing the joint reference for every /clock tick (lockstep protocol).
 
 On start: read the parameters once, load the model, build the reference and run the
 pre-flight check (exit code 2 with the message when it fails), then publish
@@ -112,7 +113,8 @@ class TrajectoryNode(Node):
     """Publish the reference for every /clock tick; refuse to start if the pre-flight fails."""
 
     def __init__(self, **kwargs):
-        """Read parameters, build and check the reference, then create the interfaces.
+        """
+        Read parameters, build and check the reference, then create the interfaces.
 
         Raises ValueError (PreflightError, ConfigError, ModelError) after destroying the
         node when the configuration is refused; nothing has been published then.
